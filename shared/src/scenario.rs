@@ -1,0 +1,311 @@
+//! A run's settings: what `--scenario FILE.toml` holds and what every run writes back to
+//! `DIR/scenario.toml`, so that any run can be repeated exactly.
+
+use crate::params::{GainSet, LateralReference, MAX_MAGNETS};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// Which vehicle model crosses the guideway.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VehicleKind {
+    /// Table 2's MG-1 (6 magnets), full magnet–guideway interaction.
+    Mg1,
+    /// Table 2's MG-2 (16 magnets), full interaction.
+    Mg2,
+    /// K constant forces p0/K travelling at speed v: the classic moving-load baseline.
+    MovingForce,
+    /// No vehicle: the guideway alone (seismic checks).
+    None,
+}
+
+impl VehicleKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Mg1 => "mg1",
+            Self::Mg2 => "mg2",
+            Self::MovingForce => "moving-force",
+            Self::None => "none",
+        }
+    }
+}
+
+impl FromStr for VehicleKind {
+    type Err = ScenarioError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "mg1" | "mg-1" => Ok(Self::Mg1),
+            "mg2" | "mg-2" => Ok(Self::Mg2),
+            "moving-force" => Ok(Self::MovingForce),
+            "none" => Ok(Self::None),
+            other => Err(ScenarioError::UnknownVehicle(other.to_string())),
+        }
+    }
+}
+
+/// Apparent speed of the seismic wave along the guideway.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WaveSpeed {
+    /// All supports move together (v_s → ∞).
+    Uniform,
+    /// Finite speed (m/s): support j lags support 0 by j·L/v_s.
+    MetersPerSecond(f64),
+}
+
+impl WaveSpeed {
+    /// Time lag of a support at distance `x_m` from the first one.
+    pub fn delay_s(self, x_m: f64) -> f64 {
+        match self {
+            Self::Uniform => 0.0,
+            Self::MetersPerSecond(v) => x_m / v,
+        }
+    }
+}
+
+impl fmt::Display for WaveSpeed {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Uniform => write!(f, "uniform"),
+            Self::MetersPerSecond(v) => write!(f, "{v}"),
+        }
+    }
+}
+
+impl FromStr for WaveSpeed {
+    type Err = ScenarioError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let s = s.trim();
+        if s.eq_ignore_ascii_case("uniform") || s.eq_ignore_ascii_case("inf") {
+            return Ok(Self::Uniform);
+        }
+        match s.parse::<f64>() {
+            Ok(v) if v.is_finite() && v > 0.0 => Ok(Self::MetersPerSecond(v)),
+            _ => Err(ScenarioError::WaveSpeed(s.to_string())),
+        }
+    }
+}
+
+impl Serialize for WaveSpeed {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.to_string())
+    }
+}
+
+impl<'de> Deserialize<'de> for WaveSpeed {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Num(f64),
+            Text(String),
+        }
+        match Raw::deserialize(d)? {
+            Raw::Num(v) => WaveSpeed::from_str(&v.to_string()),
+            Raw::Text(t) => WaveSpeed::from_str(&t),
+        }
+        .map_err(serde::de::Error::custom)
+    }
+}
+
+/// Name of the ground-motion record shipped inside the plant.
+pub const EMBEDDED_RECORD: &str = "embedded:CHICHI_CHY101-N";
+
+/// Every setting of a run. Defaults are the paper's study at 100 km/h with MG-2.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scenario {
+    pub vehicle: VehicleKind,
+    /// Number of magnets K; absent means the preset's (6 for MG-1, 16 for MG-2, 1 otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub magnets: Option<usize>,
+    pub speed_kmh: f64,
+    pub spans: usize,
+    /// Modes per span in each direction (vertical and lateral).
+    pub modes: usize,
+    /// Integration step and control period (s).
+    pub dt_s: f64,
+    /// Simulated duration (s); absent means (N·L + l)/v.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub duration_s: Option<f64>,
+    /// A PEER `.AT2` or CSV file, or [`EMBEDDED_RECORD`].
+    pub ground_motion: String,
+    /// Target peak ground acceleration (gal = cm/s²).
+    pub pga_gal: f64,
+    pub wave_speed: WaveSpeed,
+    pub seismic: bool,
+    pub irregularity: bool,
+    pub seed: u64,
+    /// Spans (1-based) whose midspan histories go into timeseries.csv.
+    pub record_spans: Vec<usize>,
+    pub gains: GainSet,
+    /// Override of the preset's K_p / K_i.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kp: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ki: Option<f64>,
+    /// Γ0 of Eq. 30 (H·m); absent means the default (see docs/MODEL.md).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gamma0_hm: Option<f64>,
+    pub lateral_reference: LateralReference,
+    /// Treat the guideway as rigid (no modal response): for checks of the car alone.
+    pub rigid_guideway: bool,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Self {
+            vehicle: VehicleKind::Mg2,
+            magnets: None,
+            speed_kmh: 100.0,
+            spans: 80,
+            modes: 20,
+            dt_s: 0.001,
+            duration_s: None,
+            ground_motion: EMBEDDED_RECORD.to_string(),
+            pga_gal: 10.8,
+            wave_speed: WaveSpeed::MetersPerSecond(100.0),
+            seismic: true,
+            irregularity: true,
+            seed: 1,
+            record_spans: vec![1],
+            gains: GainSet::Paper,
+            kp: None,
+            ki: None,
+            gamma0_hm: None,
+            lateral_reference: LateralReference::Guideway,
+            rigid_guideway: false,
+        }
+    }
+}
+
+impl Scenario {
+    /// Reads a scenario file; absent keys take their defaults.
+    pub fn from_toml_str(text: &str) -> Result<Self, ScenarioError> {
+        toml::from_str(text).map_err(|e| ScenarioError::Parse(e.to_string()))
+    }
+
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("a scenario always serialises")
+    }
+
+    pub fn speed_m_per_s(&self) -> f64 {
+        self.speed_kmh / 3.6
+    }
+
+    /// The number of magnets this scenario puts under the car.
+    pub fn magnet_count(&self) -> usize {
+        self.magnets.unwrap_or(match self.vehicle {
+            VehicleKind::Mg1 => 6,
+            VehicleKind::Mg2 => 16,
+            VehicleKind::MovingForce | VehicleKind::None => 1,
+        })
+    }
+
+    /// Checks everything that can be checked without reading files.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let k = self.magnet_count();
+        if k == 0 || k > MAX_MAGNETS {
+            return Err(ScenarioError::Magnets(k));
+        }
+        if !(self.speed_kmh.is_finite() && self.speed_kmh > 0.0) {
+            return Err(ScenarioError::NotPositive("speed_kmh", self.speed_kmh));
+        }
+        if !(self.dt_s.is_finite() && self.dt_s > 0.0) {
+            return Err(ScenarioError::NotPositive("dt_s", self.dt_s));
+        }
+        if let Some(d) = self.duration_s {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(ScenarioError::NotPositive("duration_s", d));
+            }
+        }
+        if self.spans == 0 {
+            return Err(ScenarioError::NotPositive("spans", 0.0));
+        }
+        if self.modes == 0 {
+            return Err(ScenarioError::NotPositive("modes", 0.0));
+        }
+        if !(self.pga_gal.is_finite() && self.pga_gal >= 0.0) {
+            return Err(ScenarioError::Pga(self.pga_gal));
+        }
+        if let Some(&j) = self
+            .record_spans
+            .iter()
+            .find(|&&j| j == 0 || j > self.spans)
+        {
+            return Err(ScenarioError::RecordSpan { span: j, spans: self.spans });
+        }
+        for (name, v) in [("kp", self.kp), ("ki", self.ki)] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(ScenarioError::NotPositive(name, v));
+                }
+            }
+        }
+        if let Some(g) = self.gamma0_hm {
+            if !(g.is_finite() && g > 0.0) {
+                return Err(ScenarioError::NotPositive("gamma0_hm", g));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ScenarioError {
+    #[error("unknown vehicle '{0}': expected one of mg1, mg2, moving-force, none")]
+    UnknownVehicle(String),
+    #[error("invalid wave speed '{0}': expected a speed in m/s greater than 0, or 'uniform'")]
+    WaveSpeed(String),
+    #[error("number of magnets K = {0} is out of range: it must be 1..={MAX_MAGNETS} (the message capacity)")]
+    Magnets(usize),
+    #[error("{0} = {1} must be greater than 0")]
+    NotPositive(&'static str, f64),
+    #[error("PGA = {0} gal must be zero or positive")]
+    Pga(f64),
+    #[error("record span {span} does not exist: spans are numbered 1..={spans}")]
+    RecordSpan { span: usize, spans: usize },
+    #[error("scenario file: {0}")]
+    Parse(String),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trips_through_toml() {
+        let mut s = Scenario {
+            magnets: Some(8),
+            wave_speed: WaveSpeed::Uniform,
+            duration_s: Some(3.5),
+            ..Scenario::default()
+        };
+        assert_eq!(Scenario::from_toml_str(&s.to_toml_string()).unwrap(), s);
+        s.wave_speed = WaveSpeed::MetersPerSecond(250.0);
+        assert_eq!(Scenario::from_toml_str(&s.to_toml_string()).unwrap(), s);
+    }
+
+    #[test]
+    fn wave_speed_accepts_numbers_and_uniform() {
+        let s = Scenario::from_toml_str("wave_speed = 100").unwrap();
+        assert_eq!(s.wave_speed, WaveSpeed::MetersPerSecond(100.0));
+        let s = Scenario::from_toml_str("wave_speed = \"uniform\"").unwrap();
+        assert_eq!(s.wave_speed, WaveSpeed::Uniform);
+        assert!(Scenario::from_toml_str("wave_speed = -3").is_err());
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_are_refused() {
+        let e = Scenario::from_toml_str("speed = 3").unwrap_err();
+        assert!(e.to_string().contains("speed"), "{e}");
+        let s = Scenario { speed_kmh: 0.0, ..Scenario::default() };
+        assert!(s.validate().unwrap_err().to_string().contains("speed_kmh"));
+        let s = Scenario { magnets: Some(0), ..Scenario::default() };
+        assert_eq!(s.validate(), Err(ScenarioError::Magnets(0)));
+        let s = Scenario { pga_gal: -1.0, ..Scenario::default() };
+        assert_eq!(s.validate(), Err(ScenarioError::Pga(-1.0)));
+        let s = Scenario { record_spans: vec![81], ..Scenario::default() };
+        assert!(s.validate().is_err());
+    }
+}
