@@ -129,10 +129,12 @@ pub struct VehicleParams {
 }
 
 /// Default Γ0 (H·m). The paper neglects the coil's lag (assumption 6); a physical value (2κ0 ≈
-/// 0.044 H·m for MG-1) makes the printed PI gains unstable. This value keeps the lag resolvable
-/// at periods up to the paper's 5 ms step while the Routh condition holds with a margin of about
-/// two; docs/MODEL.md shows the loop's poles.
-pub const DEFAULT_GAMMA0_HM: f64 = 5.0e-4;
+/// 0.044 H·m for MG-1) makes the printed PI gains unstable, and so does any Γ0 above about
+/// 1.1e-4 for MG-2's pitch mode (its small I_T makes it the most demanding). Below about
+/// 3.2·R0·h_z0·T the *sampled* PI (voltage held over a period T) goes unstable instead:
+/// this value keeps both at bay for control periods up to 1.25 ms. docs/MODEL.md shows the
+/// loop's poles.
+pub const DEFAULT_GAMMA0_HM: f64 = 8.0e-5;
 
 impl VehicleParams {
     /// A preset of Table 2, with `magnets` magnets (K). The car mass M0 = m_v·l + K·m_w follows K.
@@ -194,7 +196,8 @@ impl VehicleParams {
     /// Υ0 of Eq. 35 (N): the static force scale κ0·γ_z0².
     pub fn upsilon0(&self) -> f64 {
         let chi0 = self.chi0();
-        (1.0 + chi0) * self.weight_n() / self.magnets as f64
+        (1.0 + chi0) * self.weight_n()
+            / self.magnets as f64
             / (1.0 + chi0 * (1.0 - self.gap_y0_m / self.pole_width_m))
     }
 
@@ -213,7 +216,9 @@ impl VehicleParams {
 
     /// Σ d_k² (m²).
     pub fn sum_offset_sq_m2(&self) -> f64 {
-        (0..self.magnets).map(|k| self.magnet_offset_m(k).powi(2)).sum()
+        (0..self.magnets)
+            .map(|k| self.magnet_offset_m(k).powi(2))
+            .sum()
     }
 
     /// Checks that the parameters describe a car the model can carry.
@@ -364,8 +369,7 @@ mod tests {
             // K·G_y0 = Ψ0·h_y0 (Eq. 26), G_y0 from Eq. 24 with κ0 of Eq. 27.
             let chi0 = v.chi0();
             let g = v.gamma_z0();
-            let gy0 =
-                v.kappa0() * g * g * chi0 * v.gap_z0_m / (v.pole_width_m * (1.0 + chi0));
+            let gy0 = v.kappa0() * g * g * chi0 * v.gap_z0_m / (v.pole_width_m * (1.0 + chi0));
             assert!(rel(v.magnets as f64 * gy0, v.psi0() * v.gap_y0_m) < 1e-12);
             // Υ0 (Eq. 35) is κ0 γ_z0².
             assert!(rel(v.upsilon0(), v.kappa0() * g * g) < 1e-12);

@@ -233,7 +233,10 @@ impl Scenario {
             .iter()
             .find(|&&j| j == 0 || j > self.spans)
         {
-            return Err(ScenarioError::RecordSpan { span: j, spans: self.spans });
+            return Err(ScenarioError::RecordSpan {
+                span: j,
+                spans: self.spans,
+            });
         }
         for (name, v) in [("kp", self.kp), ("ki", self.ki)] {
             if let Some(v) = v {
@@ -299,13 +302,25 @@ mod tests {
     fn unknown_keys_and_bad_values_are_refused() {
         let e = Scenario::from_toml_str("speed = 3").unwrap_err();
         assert!(e.to_string().contains("speed"), "{e}");
-        let s = Scenario { speed_kmh: 0.0, ..Scenario::default() };
+        let s = Scenario {
+            speed_kmh: 0.0,
+            ..Scenario::default()
+        };
         assert!(s.validate().unwrap_err().to_string().contains("speed_kmh"));
-        let s = Scenario { magnets: Some(0), ..Scenario::default() };
+        let s = Scenario {
+            magnets: Some(0),
+            ..Scenario::default()
+        };
         assert_eq!(s.validate(), Err(ScenarioError::Magnets(0)));
-        let s = Scenario { pga_gal: -1.0, ..Scenario::default() };
+        let s = Scenario {
+            pga_gal: -1.0,
+            ..Scenario::default()
+        };
         assert_eq!(s.validate(), Err(ScenarioError::Pga(-1.0)));
-        let s = Scenario { record_spans: vec![81], ..Scenario::default() };
+        let s = Scenario {
+            record_spans: vec![81],
+            ..Scenario::default()
+        };
         assert!(s.validate().is_err());
     }
 }

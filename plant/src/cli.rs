@@ -1,0 +1,298 @@
+//! Command-line interface: raw flags → a validated [`Scenario`] → the work.
+
+use crate::model::Model;
+use crate::offline;
+use crate::output::RunDir;
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use maglev_shared::params::{GainSet, LateralReference};
+use maglev_shared::scenario::{Scenario, VehicleKind, WaveSpeed};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "maglev-plant",
+    version,
+    about = "Maglev vehicle on a multi-span guideway under seismic wave passage: the plant",
+    long_about = "Maglev vehicle on a multi-span guideway under seismic wave passage.\n\n\
+        `simulate` runs a whole crossing offline, plant and control law in one process, as fast \
+        as the machine allows. `params` prints the parameters derived from the paper's tables.\n\n\
+        Defaults reproduce the paper's study: MG-2 at 100 km/h over 80 spans of 20 m, 20 modes \
+        each way, the embedded Chi-Chi record scaled to 10.8 gal, wave speed 100 m/s."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate a crossing offline (plant and controller in-process).
+    Simulate(Box<SimulateArgs>),
+    /// Print the parameters derived from Tables 1–3 (κ0, Γ0, Ψ0, Υ0, γ_z0, f_v1, f_L1, M0, …).
+    Params(ParamsArgs),
+}
+
+/// The settings of a run. Each flag overrides the same key of `--scenario FILE`.
+#[derive(Debug, Clone, Default, Args)]
+pub struct ScenarioArgs {
+    /// A scenario file (TOML) holding these settings; flags given here override it.
+    #[arg(long, value_name = "FILE.toml")]
+    pub scenario: Option<PathBuf>,
+    /// Vehicle model: mg1, mg2 (full interaction), moving-force (K constant forces p0/K), none.
+    #[arg(long, value_parser = parse_vehicle)]
+    pub vehicle: Option<VehicleKind>,
+    /// Number of magnets K (1..=32); default: the preset's (6 for mg1, 16 for mg2, 1 otherwise).
+    #[arg(long, value_name = "K")]
+    pub magnets: Option<usize>,
+    /// Vehicle speed (km/h).
+    #[arg(long, value_name = "KM_PER_H", allow_negative_numbers = true)]
+    pub speed_kmh: Option<f64>,
+    /// Number of spans N.
+    #[arg(long, value_name = "N")]
+    pub spans: Option<usize>,
+    /// Modes per span in each direction.
+    #[arg(long, value_name = "N")]
+    pub modes: Option<usize>,
+    /// Integration step = control period (s). [default: 0.001]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub dt: Option<f64>,
+    /// Simulated duration (s). [default: (N·L + l)/v, until the car has left the last span]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// Ground-motion record: a PEER .AT2 file or a CSV (time_s, accel). [default: the embedded
+    /// Chi-Chi CHY101-N record]
+    #[arg(long, value_name = "FILE")]
+    pub ground_motion: Option<String>,
+    /// Peak ground acceleration the record is scaled to (gal = cm/s²). [default: 10.8]
+    #[arg(long, value_name = "GAL", allow_negative_numbers = true)]
+    pub pga_gal: Option<f64>,
+    /// Apparent wave speed along the guideway (m/s), or `uniform` for all supports in phase.
+    /// [default: 100]
+    #[arg(long, value_name = "M_PER_S|uniform", value_parser = parse_wave_speed)]
+    pub wave_speed: Option<WaveSpeed>,
+    /// No seismic input.
+    #[arg(long)]
+    pub no_seismic: bool,
+    /// A perfectly smooth rail.
+    #[arg(long)]
+    pub no_irregularity: bool,
+    /// Seed of the rail irregularity. [default: 1]
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Spans (1-based, comma-separated) whose midspan histories go into timeseries.csv.
+    /// [default: 1]
+    #[arg(long, value_name = "J,J,…", value_delimiter = ',')]
+    pub record_spans: Option<Vec<usize>>,
+    /// PI gain set: paper (Table 3 as printed) or zn-rule (Z-N rule on Table 3's K_cr, T_cr).
+    #[arg(long, value_parser = parse_gains)]
+    pub gains: Option<GainSet>,
+    /// Override K_p (V per A/m).
+    #[arg(long, allow_negative_numbers = true)]
+    pub kp: Option<f64>,
+    /// Override K_i (V per A/m per s).
+    #[arg(long, allow_negative_numbers = true)]
+    pub ki: Option<f64>,
+    /// Γ0 of the coil circuit, Eq. 30 (H·m). [default: 8e-5, see docs/MODEL.md]
+    #[arg(long, value_name = "H_M", allow_negative_numbers = true)]
+    pub gamma0: Option<f64>,
+    /// What the lateral LQR feeds back: guideway (offset from the rail, the default) or absolute.
+    #[arg(long, value_parser = parse_lateral_reference)]
+    pub lateral_reference: Option<LateralReference>,
+    /// Treat the guideway as rigid (the supports still move).
+    #[arg(long)]
+    pub rigid_guideway: bool,
+}
+
+fn parse_vehicle(s: &str) -> Result<VehicleKind, String> {
+    s.parse()
+        .map_err(|e: maglev_shared::scenario::ScenarioError| e.to_string())
+}
+
+fn parse_wave_speed(s: &str) -> Result<WaveSpeed, String> {
+    s.parse()
+        .map_err(|e: maglev_shared::scenario::ScenarioError| e.to_string())
+}
+
+fn parse_gains(s: &str) -> Result<GainSet, String> {
+    match s {
+        "paper" => Ok(GainSet::Paper),
+        "zn-rule" => Ok(GainSet::ZnRule),
+        _ => Err(format!("unknown gain set '{s}': expected paper or zn-rule")),
+    }
+}
+
+fn parse_lateral_reference(s: &str) -> Result<LateralReference, String> {
+    match s {
+        "guideway" => Ok(LateralReference::Guideway),
+        "absolute" => Ok(LateralReference::Absolute),
+        _ => Err(format!(
+            "unknown lateral reference '{s}': expected guideway or absolute"
+        )),
+    }
+}
+
+impl ScenarioArgs {
+    /// The scenario file (if any) with the flags applied over it, validated.
+    pub fn resolve(&self) -> Result<Scenario> {
+        let mut s = match &self.scenario {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read scenario file {}", path.display()))?;
+                Scenario::from_toml_str(&text)
+                    .with_context(|| format!("in scenario file {}", path.display()))?
+            }
+            None => Scenario::default(),
+        };
+        macro_rules! set {
+            ($field:ident, $value:expr) => {
+                if let Some(v) = $value {
+                    s.$field = v;
+                }
+            };
+        }
+        set!(vehicle, self.vehicle);
+        if self.magnets.is_some() {
+            s.magnets = self.magnets;
+        }
+        set!(speed_kmh, self.speed_kmh);
+        set!(spans, self.spans);
+        set!(modes, self.modes);
+        set!(dt_s, self.dt);
+        if self.duration.is_some() {
+            s.duration_s = self.duration;
+        }
+        set!(ground_motion, self.ground_motion.clone());
+        set!(pga_gal, self.pga_gal);
+        set!(wave_speed, self.wave_speed);
+        s.seismic &= !self.no_seismic;
+        s.irregularity &= !self.no_irregularity;
+        set!(seed, self.seed);
+        set!(record_spans, self.record_spans.clone());
+        set!(gains, self.gains);
+        if self.kp.is_some() {
+            s.kp = self.kp;
+        }
+        if self.ki.is_some() {
+            s.ki = self.ki;
+        }
+        if self.gamma0.is_some() {
+            s.gamma0_hm = self.gamma0;
+        }
+        set!(lateral_reference, self.lateral_reference);
+        s.rigid_guideway |= self.rigid_guideway;
+        s.validate()?;
+        Ok(s)
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output directory: scenario.toml, timeseries.csv, summary.json.
+    #[arg(long, value_name = "DIR", default_value = "runs/simulate")]
+    pub out: PathBuf,
+    /// Write every N-th step to timeseries.csv.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub timeseries_every: u64,
+    /// Do not write timeseries.csv.
+    #[arg(long)]
+    pub no_timeseries: bool,
+    /// No progress line.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ParamsArgs {
+    /// mg1 or mg2.
+    #[arg(long, value_parser = parse_vehicle, default_value = "mg2")]
+    pub vehicle: VehicleKind,
+    /// Number of magnets K.
+    #[arg(long)]
+    pub magnets: Option<usize>,
+    /// Γ0 (H·m).
+    #[arg(long, allow_negative_numbers = true)]
+    pub gamma0: Option<f64>,
+    /// PI gain set: paper or zn-rule.
+    #[arg(long, value_parser = parse_gains)]
+    pub gains: Option<GainSet>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate(args) => simulate(*args),
+        Command::Params(args) => params(args),
+    }
+}
+
+fn simulate(args: SimulateArgs) -> Result<()> {
+    let scenario = args.scenario.resolve()?;
+    let model = Model::build(&scenario)?;
+    let dir = RunDir::create(&args.out)?;
+    dir.write_scenario(&scenario)?;
+    let csv = if args.no_timeseries {
+        None
+    } else {
+        Some(dir.timeseries_writer()?)
+    };
+    let show = !args.quiet && std::io::stderr().is_terminal();
+    let started = std::time::Instant::now();
+    let mut progress = |t: f64, duration: f64| {
+        if show {
+            eprint!(
+                "\rsimulate: t = {t:7.2} / {duration:.2} s ({:3.0}%)",
+                100.0 * t / duration
+            );
+        }
+    };
+    let (summary, csv) = offline::run(model, csv, args.timeseries_every, &mut progress)?;
+    if show {
+        eprintln!();
+    }
+    if let Some(w) = csv {
+        dir.finish_timeseries(w)?;
+    }
+    dir.write_summary(&summary)?;
+    let v = &summary.vehicle;
+    if !args.quiet {
+        eprintln!(
+            "simulate: {} steps in {:.2} s; a_l,max = {:.4} m/s², a_v,max = {:.4} m/s², gap_z {:.2}–{:.2} mm{}; results in {}",
+            summary.solver.steps,
+            started.elapsed().as_secs_f64(),
+            v.a_l_max,
+            v.a_v_max,
+            v.gap_z_min * 1e3,
+            v.gap_z_max * 1e3,
+            if v.contact { ", CONTACT" } else { "" },
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+fn params(args: ParamsArgs) -> Result<()> {
+    let scenario = Scenario {
+        vehicle: args.vehicle,
+        magnets: args.magnets,
+        gamma0_hm: args.gamma0,
+        gains: args.gains.unwrap_or(GainSet::Paper),
+        ..Scenario::default()
+    };
+    if !matches!(args.vehicle, VehicleKind::Mg1 | VehicleKind::Mg2) {
+        anyhow::bail!("params describes a magnet-borne car: use --vehicle mg1 or mg2");
+    }
+    scenario.validate()?;
+    let report = crate::derived::DerivedParams::of(&scenario)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{}", report.table());
+    }
+    Ok(())
+}

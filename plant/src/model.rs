@@ -1,0 +1,139 @@
+//! Turning a [`Scenario`] into the immutable inputs of a simulation: parameters, the scaled
+//! ground motion and the sampled rail profile. All file reading and validation happens here,
+//! before anything runs, so a bad input fails fast with a message that names it.
+
+use crate::excitation::ground_motion::{self, GroundMotion, GroundMotionError, RecordError};
+use crate::excitation::irregularity::{Irregularity, IrregularityError, IrregularityParams};
+use maglev_shared::params::{
+    ControlParams, GuidewayParams, ParamError, VehicleParams, VehiclePreset,
+};
+use maglev_shared::scenario::{Scenario, ScenarioError, VehicleKind, EMBEDDED_RECORD};
+use std::path::Path;
+
+/// Everything a run needs, resolved and checked.
+#[derive(Debug)]
+pub struct Model {
+    pub scenario: Scenario,
+    pub guideway: GuidewayParams,
+    /// The car's parameters. For `moving-force` they give the load (p0/K) and its spacing; for
+    /// `none` they are unused.
+    pub vehicle: VehicleParams,
+    pub control: ControlParams,
+    pub ground: GroundMotion,
+    pub irregularity: Irregularity,
+    pub speed_m_per_s: f64,
+    pub dt_s: f64,
+    pub duration_s: f64,
+    pub steps: u64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error(transparent)]
+    Params(#[from] ParamError),
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    #[error("ground motion: {0}")]
+    Ground(#[from] GroundMotionError),
+    #[error("rail irregularity: {0}")]
+    Irregularity(#[from] IrregularityError),
+    #[error("the run would take {steps} steps (duration {duration_s} s at dt = {dt_s} s): more than the limit of {limit}")]
+    TooManySteps {
+        steps: u64,
+        duration_s: f64,
+        dt_s: f64,
+        limit: u64,
+    },
+}
+
+/// Refuse runs that could never finish (a typo in dt): 10⁹ steps is hours of work.
+const STEP_LIMIT: u64 = 1_000_000_000;
+
+impl Model {
+    /// Builds the model; relative record paths are taken from the working directory.
+    pub fn build(scenario: &Scenario) -> Result<Self, ModelError> {
+        scenario.validate()?;
+        let mut guideway = GuidewayParams::paper();
+        guideway.spans = scenario.spans;
+        let preset = match scenario.vehicle {
+            VehicleKind::Mg1 => VehiclePreset::Mg1,
+            _ => VehiclePreset::Mg2,
+        };
+        let mut vehicle = VehicleParams::preset(preset);
+        // Another K keeps Table 2's total magnet mass (K·m_w = 3000 kg), hence M0 and p0: a
+        // study over K then changes the number of magnets, not the car's weight.
+        let k = scenario.magnet_count();
+        vehicle.magnet_mass_kg *= vehicle.magnets as f64 / k as f64;
+        vehicle.magnets = k;
+        if let Some(g) = scenario.gamma0_hm {
+            vehicle.gamma0_hm = g;
+        }
+        vehicle.validate()?;
+        let mut control = ControlParams::preset(preset, scenario.gains);
+        control.kp = scenario.kp.unwrap_or(control.kp);
+        control.ki = scenario.ki.unwrap_or(control.ki);
+        control.lateral_reference = scenario.lateral_reference;
+        control.validate()?;
+
+        let speed = scenario.speed_m_per_s();
+        let duration_s = scenario
+            .duration_s
+            .unwrap_or((guideway.length_m() + vehicle.car_length_m) / speed);
+        let steps = (duration_s / scenario.dt_s - 1e-9).ceil().max(1.0) as u64;
+        if steps > STEP_LIMIT {
+            return Err(ModelError::TooManySteps {
+                steps,
+                duration_s,
+                dt_s: scenario.dt_s,
+                limit: STEP_LIMIT,
+            });
+        }
+
+        let ground = if scenario.seismic {
+            let record = if scenario.ground_motion == EMBEDDED_RECORD {
+                ground_motion::embedded_chichi()
+            } else {
+                ground_motion::read_record(Path::new(&scenario.ground_motion))?
+            };
+            GroundMotion::new(&record, scenario.pga_gal / 100.0)?
+        } else {
+            GroundMotion::none()
+        };
+        let irregularity = if scenario.irregularity && scenario.vehicle != VehicleKind::None {
+            // Cover every point a magnet reaches: from the last magnet's start to the front's end.
+            let x_end = speed * duration_s + 1.0;
+            Irregularity::generate(
+                &IrregularityParams::paper(),
+                scenario.seed,
+                -vehicle.car_length_m,
+                x_end,
+            )?
+        } else {
+            Irregularity::none()
+        };
+        Ok(Self {
+            scenario: scenario.clone(),
+            guideway,
+            vehicle,
+            control,
+            ground,
+            irregularity,
+            speed_m_per_s: speed,
+            dt_s: scenario.dt_s,
+            duration_s,
+            steps,
+        })
+    }
+
+    pub fn kind(&self) -> VehicleKind {
+        self.scenario.vehicle
+    }
+
+    /// Position along the guideway of magnet k (0 = front) at time t: the front magnet enters
+    /// span 1 at t = 0 and the others follow at the spacing l/K (Eq. 3's t_k = (k−1)d/v).
+    pub fn magnet_x(&self, k: usize, t: f64) -> f64 {
+        self.speed_m_per_s * t - k as f64 * self.vehicle.car_length_m / self.vehicle.magnets as f64
+    }
+}

@@ -1,0 +1,326 @@
+//! The one seam every run goes through: [`Simulation::step`] advances one period given the
+//! command, deterministically (no clock, no threads, no allocation), and
+//! [`Simulation::sample`] reports what the magnets' electronics measure.
+//!
+//! A step of the incremental-iterative scheme (Sec. 6):
+//! 1. *kinematics* — place the magnets at t + Δt (constant speed), sample the ground at every
+//!    support with its wave-passage lag, read the rail profile;
+//! 2. *predictor* — move every span with all loads but the magnets'; guess the magnet forces
+//!    from the last step;
+//! 3. *corrector* — from the guessed forces, Newmark gives the car and the loaded spans at
+//!    t + Δt, hence the gaps, the coil state (Eq. 30) and new forces (Eqs. 6–8);
+//! 4. *equilibrium check* — repeat 3 until the unbalanced force norm (Eq. 45) is below the
+//!    tolerance. The modal equations are met exactly for given forces, so the unbalance is the
+//!    change of the magnet forces between iterations.
+
+use crate::car::{CarLoads, CarState, LATERAL, PITCH, VERTICAL, YAW};
+use crate::guideway::{Direction, Guideway, Stations};
+use crate::magnet::{MagnetForce, MagnetModel};
+use crate::model::Model;
+use crate::newmark::Newmark;
+use maglev_shared::messages::{CarSample, Command, MagnetSample, StateSample};
+use maglev_shared::scenario::VehicleKind;
+
+/// Eq. 45's tolerance on the unbalanced force norm (N).
+pub const TOLERANCE_N: f64 = 1.0e-3;
+/// Iterations allowed per step before the step is counted as unconverged.
+pub const MAX_ITERATIONS: u32 = 50;
+
+/// Per-magnet state at the end of the last step.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MagnetState {
+    /// γ = i/h_z (A/m), the coil's state.
+    pub gamma: f64,
+    pub gap_z_m: f64,
+    pub gap_z_rate: f64,
+    pub offset_y_m: f64,
+    pub offset_y_rate: f64,
+    /// Voltage applied over the last step (V).
+    pub voltage_v: f64,
+    pub force: MagnetForce,
+}
+
+/// How the last step went.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepReport {
+    pub iterations: u32,
+    /// Unbalanced force norm left (N).
+    pub residual_n: f64,
+    pub converged: bool,
+}
+
+#[derive(Debug)]
+pub struct Simulation {
+    model: Model,
+    nm: Newmark,
+    guideway: Guideway,
+    stations: Stations,
+    magnet_model: MagnetModel,
+    mass: [f64; 4],
+    offsets: Vec<f64>,
+    step: u64,
+    t: f64,
+    car: CarState,
+    magnets: Vec<MagnetState>,
+    /// Control loads applied over the last step (N, N·m).
+    lateral_force_n: f64,
+    yaw_moment_nm: f64,
+    last: StepReport,
+    // Scratch, reused every step.
+    trial: Vec<MagnetState>,
+    rail_force_z: Vec<f64>,
+    rail_force_y: Vec<f64>,
+    irregularity: Vec<(f64, f64)>,
+}
+
+impl Simulation {
+    pub fn new(model: Model) -> Self {
+        let nm = Newmark::new(model.dt_s);
+        let k = match model.kind() {
+            VehicleKind::None => 0,
+            _ => model.vehicle.magnets,
+        };
+        let guideway = Guideway::new(
+            model.guideway,
+            model.scenario.modes,
+            nm,
+            model.scenario.rigid_guideway,
+        );
+        let v = &model.vehicle;
+        let offsets: Vec<f64> = (0..k).map(|i| v.magnet_offset_m(i)).collect();
+        let magnet_model = MagnetModel::new(v);
+        let nominal = MagnetState {
+            gamma: v.gamma_z0(),
+            gap_z_m: v.gap_z0_m,
+            offset_y_m: v.gap_y0_m,
+            voltage_v: v.voltage0_v(),
+            force: magnet_model.force(v.gamma_z0(), v.gap_z0_m, 0.0, v.gap_y0_m),
+            ..MagnetState::default()
+        };
+        let m0 = v.total_mass_kg();
+        let mut sim = Self {
+            nm,
+            guideway,
+            stations: Stations::new(k, model.scenario.modes),
+            magnet_model,
+            mass: [m0, v.inertia_kgm2, m0, v.inertia_kgm2],
+            offsets,
+            step: 0,
+            t: 0.0,
+            car: CarState::default(),
+            magnets: vec![nominal; k],
+            // The LQR's static offset (Eq. 28) balances the nominal guidance forces.
+            lateral_force_n: -v.psi0() * v.gap_y0_m,
+            yaw_moment_nm: 0.0,
+            last: StepReport::default(),
+            trial: vec![nominal; k],
+            rail_force_z: vec![0.0; k],
+            rail_force_y: vec![0.0; k],
+            irregularity: vec![(0.0, 0.0); k],
+            model,
+        };
+        sim.place(0.0);
+        sim
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    pub fn guideway(&self) -> &Guideway {
+        &self.guideway
+    }
+
+    pub fn car(&self) -> &CarState {
+        &self.car
+    }
+
+    pub fn magnets(&self) -> &[MagnetState] {
+        &self.magnets
+    }
+
+    pub fn offsets(&self) -> &[f64] {
+        &self.offsets
+    }
+
+    pub fn stations(&self) -> &Stations {
+        &self.stations
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.t
+    }
+
+    pub fn step_index(&self) -> u64 {
+        self.step
+    }
+
+    pub fn last_step(&self) -> StepReport {
+        self.last
+    }
+
+    pub fn control_loads(&self) -> (f64, f64) {
+        (self.lateral_force_n, self.yaw_moment_nm)
+    }
+
+    /// True once the scenario's duration has been simulated.
+    pub fn finished(&self) -> bool {
+        self.step >= self.model.steps
+    }
+
+    /// What the magnets' electronics and the car's inertial unit measure now.
+    pub fn sample(&self, out: &mut StateSample) {
+        out.seq = self.step;
+        out.t_sim_s = self.t;
+        out.magnets = self.magnets.len() as u32;
+        let c = &self.car;
+        out.car = CarSample {
+            lateral_m: c.u[LATERAL],
+            lateral_rate_m_per_s: c.v[LATERAL],
+            yaw_rad: c.u[YAW],
+            yaw_rate_rad_per_s: c.v[YAW],
+            vertical_m: c.u[VERTICAL],
+            vertical_rate_m_per_s: c.v[VERTICAL],
+            pitch_rad: c.u[PITCH],
+            pitch_rate_rad_per_s: c.v[PITCH],
+        };
+        for (o, m) in out.magnet.iter_mut().zip(&self.magnets) {
+            *o = MagnetSample {
+                gap_z_m: m.gap_z_m,
+                gap_z_rate_m_per_s: m.gap_z_rate,
+                current_a: MagnetModel::current(m.gamma, m.gap_z_m),
+                offset_y_m: m.offset_y_m,
+                offset_y_rate_m_per_s: m.offset_y_rate,
+            };
+        }
+    }
+
+    /// Places the magnets and samples ground and rail for time `t`.
+    fn place(&mut self, t: f64) {
+        let model = &self.model;
+        let k = self.offsets.len();
+        self.stations
+            .place(&model.guideway, (0..k).map(|i| model.magnet_x(i, t)));
+        self.guideway
+            .set_support_motion(&model.ground, model.scenario.wave_speed, t);
+        let v = model.speed_m_per_s;
+        for (i, r) in self.irregularity.iter_mut().enumerate() {
+            let x = self.stations.x[i];
+            // The rate of r along the moving magnet, v·r'(x), by a central difference.
+            let h = 0.01;
+            let slope = (model.irregularity.at(x + h) - model.irregularity.at(x - h)) / (2.0 * h);
+            *r = (model.irregularity.at(x), v * slope);
+        }
+    }
+
+    /// Advances one period Δt with `cmd` held over it.
+    pub fn step(&mut self, cmd: &Command) -> StepReport {
+        let t_new = (self.step + 1) as f64 * self.model.dt_s;
+        self.place(t_new);
+        self.guideway.predict(&self.stations);
+        self.last = match self.model.kind() {
+            VehicleKind::None => StepReport {
+                converged: true,
+                ..StepReport::default()
+            },
+            VehicleKind::MovingForce => {
+                let p = self.model.vehicle.weight_n() / self.model.vehicle.magnets as f64;
+                self.rail_force_z.fill(-p);
+                self.guideway
+                    .apply_forces(Direction::Vertical, &self.stations, &self.rail_force_z);
+                StepReport {
+                    converged: true,
+                    ..StepReport::default()
+                }
+            }
+            VehicleKind::Mg1 | VehicleKind::Mg2 => self.solve_maglev(cmd),
+        };
+        self.guideway.commit();
+        self.step += 1;
+        self.t = t_new;
+        self.last
+    }
+
+    /// Stages 3–4 for the magnet-borne car.
+    fn solve_maglev(&mut self, cmd: &Command) -> StepReport {
+        let v = self.model.vehicle;
+        let limit = self.model.control.supply_limit_v;
+        let k = self.offsets.len();
+        // The supply saturates whatever was asked.
+        for (m, &volts) in self.trial.iter_mut().zip(&cmd.voltage_v[..k]) {
+            m.voltage_v = volts.clamp(-limit, limit);
+        }
+        self.lateral_force_n = cmd.lateral_force_n;
+        self.yaw_moment_nm = cmd.yaw_moment_nm;
+        // Predictor: the forces of the last step.
+        let mut force: [MagnetForce; maglev_shared::params::MAX_MAGNETS] =
+            [MagnetForce::default(); maglev_shared::params::MAX_MAGNETS];
+        for (f, m) in force.iter_mut().zip(&self.magnets) {
+            *f = m.force;
+        }
+        let speed = self.model.speed_m_per_s;
+        let mut report = StepReport::default();
+        let mut car_new = self.car;
+        for iteration in 1..=MAX_ITERATIONS {
+            // Corrector: car and loaded spans under the guessed forces.
+            let mut loads: CarLoads =
+                [self.lateral_force_n, self.yaw_moment_nm, -v.weight_n(), 0.0];
+            for (i, f) in force[..k].iter().enumerate() {
+                let d = self.offsets[i];
+                loads[LATERAL] += f.y_n;
+                loads[YAW] += d * f.y_n;
+                loads[VERTICAL] += f.z_n;
+                loads[PITCH] += d * f.z_n;
+                self.rail_force_z[i] = -f.z_n;
+                self.rail_force_y[i] = -f.y_n;
+            }
+            car_new = self.car.advanced(&self.nm, &self.mass, &loads);
+            self.guideway
+                .apply_forces(Direction::Vertical, &self.stations, &self.rail_force_z);
+            self.guideway
+                .apply_forces(Direction::Lateral, &self.stations, &self.rail_force_y);
+            // Gaps, coils and the forces they give.
+            let mut unbalance_sq = 0.0;
+            #[allow(clippy::needless_range_loop)] // i indexes five parallel arrays
+            for i in 0..k {
+                let d = self.offsets[i];
+                let (lat, vert) = car_new.point_disp(d);
+                let (lat_v, vert_v) = car_new.point_vel(d);
+                let rz = self
+                    .guideway
+                    .rail_at(Direction::Vertical, &self.stations, i, speed);
+                let ry = self
+                    .guideway
+                    .rail_at(Direction::Lateral, &self.stations, i, speed);
+                let (r, r_rate) = self.irregularity[i];
+                let m = &mut self.trial[i];
+                m.gap_z_m = v.gap_z0_m + vert - rz.disp_m + r;
+                m.gap_z_rate = vert_v - rz.rate_m_per_s + r_rate;
+                m.offset_y_m = v.gap_y0_m + lat - ry.disp_m;
+                m.offset_y_rate = lat_v - ry.rate_m_per_s;
+                m.gamma = self.magnet_model.coil_step(
+                    self.model.dt_s,
+                    self.magnets[i].gamma,
+                    m.voltage_v,
+                    self.magnets[i].gap_z_m,
+                    m.gap_z_m,
+                );
+                m.force = self
+                    .magnet_model
+                    .force(m.gamma, m.gap_z_m, m.gap_z_rate, m.offset_y_m);
+                unbalance_sq +=
+                    (m.force.z_n - force[i].z_n).powi(2) + (m.force.y_n - force[i].y_n).powi(2);
+                force[i] = m.force;
+            }
+            report.iterations = iteration;
+            report.residual_n = unbalance_sq.sqrt();
+            if report.residual_n < TOLERANCE_N {
+                report.converged = true;
+                break;
+            }
+        }
+        self.car = car_new;
+        self.magnets.copy_from_slice(&self.trial);
+        report
+    }
+}

@@ -1,0 +1,93 @@
+//! Static equilibrium and the closed loop over the whole guideway.
+
+mod common;
+
+use common::{run_with, summary_of};
+use maglev_shared::scenario::{Scenario, VehicleKind};
+
+fn quiet(vehicle: VehicleKind) -> Scenario {
+    Scenario {
+        vehicle,
+        seismic: false,
+        irregularity: false,
+        rigid_guideway: true,
+        duration_s: Some(10.0),
+        ..Scenario::default()
+    }
+}
+
+#[test]
+fn levitated_car_over_rigid_guideway_stays_at_nominal_gap() {
+    for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
+        let s = quiet(vehicle);
+        let mut worst_z = 0.0f64;
+        let mut worst_y = 0.0f64;
+        let summary = run_with(&s, |sim| {
+            for m in sim.magnets() {
+                worst_z = worst_z.max((m.gap_z_m - 0.02).abs());
+                worst_y = worst_y.max((m.offset_y_m - 0.002).abs());
+            }
+        });
+        assert_eq!(summary.solver.steps, 10_000);
+        assert!(worst_z < 1e-6, "{vehicle:?}: gap drifted by {worst_z} m");
+        assert!(
+            worst_y < 1e-6,
+            "{vehicle:?}: lateral offset drifted by {worst_y} m"
+        );
+        assert!(!summary.vehicle.contact);
+    }
+}
+
+#[test]
+fn both_cars_cross_80_spans_at_40_to_100_kmh_without_contact() {
+    for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
+        for speed in [40.0, 60.0, 80.0, 100.0] {
+            let s = Scenario {
+                vehicle,
+                speed_kmh: speed,
+                ..Scenario::default()
+            };
+            let summary = summary_of(&s);
+            let v = &summary.vehicle;
+            assert!(
+                !v.contact && v.gap_z_min > 0.0,
+                "{vehicle:?} at {speed} km/h: gap closed (min {} m)",
+                v.gap_z_min
+            );
+            assert_eq!(
+                summary.solver.unconverged_steps, 0,
+                "{vehicle:?} at {speed} km/h"
+            );
+            // The run really was excited: the car moved and the girders deflected.
+            assert!(
+                v.a_v_max > 1e-3 && v.a_l_max > 1e-4,
+                "{vehicle:?} {speed}: {v:?}"
+            );
+            assert!(summary.spans["1"].uz_mid_max > 1e-4);
+            eprintln!(
+                "{vehicle:?} {speed} km/h: a_v {:.4} a_l {:.4} gap {:.2}–{:.2} mm, iter mean {:.2} max {}",
+                v.a_v_max,
+                v.a_l_max,
+                v.gap_z_min * 1e3,
+                v.gap_z_max * 1e3,
+                summary.solver.iterations_mean,
+                summary.solver.iterations_max
+            );
+        }
+    }
+}
+
+#[test]
+fn the_step_is_deterministic() {
+    let s = Scenario {
+        spans: 4,
+        duration_s: Some(2.0),
+        ..Scenario::default()
+    };
+    let a = summary_of(&s);
+    let b = summary_of(&s);
+    assert_eq!(
+        serde_json::to_string(&a).unwrap(),
+        serde_json::to_string(&b).unwrap()
+    );
+}
