@@ -180,6 +180,8 @@ pub struct Guideway {
     ps_factor: Vec<f64>,
     /// sin(nπ/2) for midspan values.
     mid_shape: Vec<f64>,
+    /// Spans 0..this have carried a magnet; the rest are still exactly at rest vertically.
+    vertical_reached: usize,
 }
 
 impl Guideway {
@@ -207,6 +209,7 @@ impl Guideway {
                     _ => 0.0,
                 })
                 .collect(),
+            vertical_reached: 0,
         }
     }
 
@@ -230,7 +233,9 @@ impl Guideway {
         self.support[s]
     }
 
-    /// Stage 1: every span's end-of-step displacement under all loads but the magnets'.
+    /// Stage 1: every span's end-of-step displacement under all loads but the magnets'. Spans
+    /// that carry no magnet are final after this and are committed at once (one pass over the
+    /// memory instead of two); spans never yet loaded vertically are exactly at rest and skipped.
     pub fn predict(&mut self, stations: &Stations) {
         if self.rigid {
             return;
@@ -238,8 +243,18 @@ impl Guideway {
         let nm = self.nm;
         let modes = self.modes;
         let c = self.params.damping_per_m / self.params.mass_per_m;
+        for &j in &stations.loaded {
+            self.vertical_reached = self.vertical_reached.max(j + 1);
+        }
         for (set, seismic) in [(&mut self.vert, false), (&mut self.lat, true)] {
-            for j in 0..self.params.spans {
+            let spans = if seismic {
+                self.params.spans
+            } else {
+                self.vertical_reached
+            };
+            let mut loaded = stations.loaded.iter().peekable();
+            set.q_free.clear();
+            for j in 0..spans {
                 let (odd, even) = if seismic {
                     let (g0, gl) = (self.support[j], self.support[j + 1]);
                     (
@@ -249,21 +264,37 @@ impl Guideway {
                 } else {
                     (0.0, 0.0)
                 };
-                let base = j * modes;
-                for n in 0..modes {
-                    let i = base + n;
-                    let osc = &set.osc[n];
-                    // Π = u0 − uL cos nπ: u0 + uL for odd n (index even), u0 − uL for even n.
-                    let pi_term = if n % 2 == 0 { odd } else { even };
-                    let f = -self.ps_factor[n] * pi_term;
-                    set.q_new[i] =
-                        (f + osc.memory(&nm, set.q[i], set.v[i], set.a[i])) * osc.inv_k_eff;
+                let is_loaded = loaded.next_if_eq(&&j).is_some();
+                let block = j * modes..(j + 1) * modes;
+                // Π = u0 − uL cos nπ: u0 + uL for odd n (index even), u0 − uL for even n.
+                let forcing = self
+                    .ps_factor
+                    .iter()
+                    .enumerate()
+                    .map(|(n, p)| -p * if n % 2 == 0 { odd } else { even });
+                let state = set.osc.iter().zip(forcing).zip(
+                    set.q[block.clone()]
+                        .iter_mut()
+                        .zip(&mut set.v[block.clone()])
+                        .zip(&mut set.a[block.clone()]),
+                );
+                if is_loaded {
+                    for (((osc, f), ((q, v), a)), q_new) in state.zip(&mut set.q_new[block.clone()])
+                    {
+                        *q_new = (f + osc.memory(&nm, *q, *v, *a)) * osc.inv_k_eff;
+                    }
+                } else {
+                    for ((osc, f), ((q, v), a)) in state {
+                        let q_new = (f + osc.memory(&nm, *q, *v, *a)) * osc.inv_k_eff;
+                        let (v_new, a_new) = nm.rates(*q, *v, *a, q_new);
+                        *q = q_new;
+                        *v = v_new;
+                        *a = a_new;
+                    }
                 }
-            }
-            set.q_free.clear();
-            for &j in &stations.loaded {
-                set.q_free
-                    .extend_from_slice(&set.q_new[j * modes..(j + 1) * modes]);
+                if is_loaded {
+                    set.q_free.extend_from_slice(&set.q_new[block]);
+                }
             }
         }
     }
@@ -319,19 +350,19 @@ impl Guideway {
             let set = self.set(dir);
             let base = j * self.modes;
             let (mut u, mut ut, mut ux) = (0.0, 0.0, 0.0);
-            for n in 0..self.modes {
-                let (q, s, ds) = (
-                    set.q_new[base + n],
-                    stations.shape(p)[n],
-                    stations.slope(p)[n],
-                );
-                u += q * s;
-                ux += q * ds;
+            let block = base..base + self.modes;
+            let state = set.q_new[block.clone()]
+                .iter()
+                .zip(&set.q[block.clone()])
+                .zip(&set.v[block.clone()])
+                .zip(&set.a[block]);
+            for ((((&q_new, &q), &v), &a), (&s, &ds)) in
+                state.zip(stations.shape(p).iter().zip(stations.slope(p)))
+            {
+                u += q_new * s;
+                ux += q_new * ds;
                 // Modal velocity at the end of the step from the Newmark rule.
-                let (qd, _) = self
-                    .nm
-                    .rates(set.q[base + n], set.v[base + n], set.a[base + n], q);
-                ut += qd * s;
+                ut += self.nm.rates(q, v, a, q_new).0 * s;
             }
             m.disp_m += u;
             m.rate_m_per_s += ut + speed * ux;
@@ -339,15 +370,21 @@ impl Guideway {
         m
     }
 
-    /// Stage 3: rates and state at the end of the step.
-    pub fn commit(&mut self) {
+    /// Stage 3: rates and state at the end of the step of the loaded spans (the others were
+    /// committed by [`Guideway::predict`]).
+    pub fn commit(&mut self, stations: &Stations) {
+        if self.rigid {
+            return;
+        }
         let nm = self.nm;
         for set in [&mut self.vert, &mut self.lat] {
-            for i in 0..set.q.len() {
-                let (v, a) = nm.rates(set.q[i], set.v[i], set.a[i], set.q_new[i]);
-                set.q[i] = set.q_new[i];
-                set.v[i] = v;
-                set.a[i] = a;
+            for &j in &stations.loaded {
+                for i in j * self.modes..(j + 1) * self.modes {
+                    let (v, a) = nm.rates(set.q[i], set.v[i], set.a[i], set.q_new[i]);
+                    set.q[i] = set.q_new[i];
+                    set.v[i] = v;
+                    set.a[i] = a;
+                }
             }
         }
     }

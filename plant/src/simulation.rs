@@ -235,7 +235,7 @@ impl Simulation {
             }
             VehicleKind::Mg1 | VehicleKind::Mg2 => self.solve_maglev(cmd),
         };
-        self.guideway.commit();
+        self.guideway.commit(&self.stations);
         self.step += 1;
         self.t = t_new;
         self.last

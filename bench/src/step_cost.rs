@@ -1,0 +1,151 @@
+//! Cost of one plant step (`Simulation::step`) as the model grows, and the loop rate it allows.
+//!
+//! Each case runs the real crossing (MG-2 by default, seismic input and irregularity on, control
+//! law in the loop) and times every step with the monotonic clock; the law's own cost is timed
+//! apart. Cases are interleaved round by round so that machine drift hits all alike.
+
+use maglev_plant::model::Model;
+use maglev_plant::offline;
+use maglev_plant::simulation::Simulation;
+use maglev_shared::messages::{Command, StateSample};
+use maglev_shared::scenario::{Scenario, VehicleKind};
+use serde::Serialize;
+use std::time::Instant;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Case {
+    pub magnets: usize,
+    pub modes: usize,
+    pub spans: usize,
+}
+
+impl Case {
+    pub fn key(&self) -> String {
+        format!("{}/{}/{}", self.magnets, self.modes, self.spans)
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct StepCost {
+    pub case: Case,
+    pub steps: usize,
+    /// Where along the crossing the timed window started (fraction of the run).
+    pub window_start: f64,
+    pub mean_ns: f64,
+    pub p50_ns: u64,
+    pub p99_ns: u64,
+    pub max_ns: u64,
+    /// Control law (all magnets) per period.
+    pub law_mean_ns: f64,
+    /// Highest loop rate at which the step alone takes at most half the period (Hz).
+    pub rate_limit_hz: f64,
+}
+
+struct Runner {
+    case: Case,
+    sim: Simulation,
+    law: maglev_controller::ControlLaw,
+    sample: StateSample,
+    cmd: Command,
+    step_ns: Vec<u64>,
+    law_ns: u64,
+    window_start: f64,
+}
+
+impl Runner {
+    fn new(case: Case) -> anyhow::Result<Self> {
+        let scenario = Scenario {
+            vehicle: VehicleKind::Mg2,
+            magnets: Some(case.magnets),
+            modes: case.modes,
+            spans: case.spans,
+            ..Scenario::default()
+        };
+        let model = Model::build(&scenario)?;
+        let law = offline::control_law(&model)?.expect("MG-2 is controlled");
+        Ok(Self {
+            case,
+            sim: Simulation::new(model),
+            law,
+            sample: StateSample::default(),
+            cmd: Command::default(),
+            step_ns: Vec::new(),
+            law_ns: 0,
+            window_start: 0.0,
+        })
+    }
+
+    /// Runs `n` periods, restarting the crossing when it ends.
+    fn run(&mut self, n: usize) -> anyhow::Result<()> {
+        for _ in 0..n {
+            if self.sim.finished() {
+                *self = Runner {
+                    step_ns: std::mem::take(&mut self.step_ns),
+                    law_ns: self.law_ns,
+                    window_start: self.window_start,
+                    ..Runner::new(self.case)?
+                };
+            }
+            let t0 = Instant::now();
+            self.sim.sample(&mut self.sample);
+            self.law.update(&self.sample, &mut self.cmd);
+            let t1 = Instant::now();
+            self.sim.step(&self.cmd);
+            let t2 = Instant::now();
+            self.law_ns += (t1 - t0).as_nanos() as u64;
+            self.step_ns.push((t2 - t1).as_nanos() as u64);
+        }
+        Ok(())
+    }
+
+    fn result(mut self) -> StepCost {
+        let n = self.step_ns.len();
+        let mean = self.step_ns.iter().sum::<u64>() as f64 / n as f64;
+        self.step_ns.sort_unstable();
+        let pct = |p: f64| self.step_ns[((n - 1) as f64 * p) as usize];
+        StepCost {
+            case: self.case,
+            steps: n,
+            window_start: self.window_start,
+            mean_ns: mean,
+            p50_ns: pct(0.5),
+            p99_ns: pct(0.99),
+            max_ns: self.step_ns[n - 1],
+            law_mean_ns: self.law_ns as f64 / n as f64,
+            rate_limit_hz: 0.5e9 / mean,
+        }
+    }
+}
+
+/// Times `steps` steps of each case, in rounds of `round` steps, after a warm-up that brings the
+/// car `late` of the way along the guideway (0: just onto span 2). Spans the car has not reached
+/// are at rest vertically and cost nothing, so a late window is the honest worst case.
+pub fn measure(
+    cases: &[Case],
+    steps: usize,
+    round: usize,
+    late: f64,
+) -> anyhow::Result<Vec<StepCost>> {
+    let mut runners = cases
+        .iter()
+        .map(|&c| Runner::new(c))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    for r in runners.iter_mut() {
+        let total = r.sim.model().steps as f64;
+        let warm =
+            ((late * total) as usize).clamp(2000, (total as usize).saturating_sub(steps).max(2000));
+        r.run(warm)?;
+        r.step_ns.clear();
+        r.law_ns = 0;
+        r.window_start = warm as f64 / total;
+    }
+    let mut done = 0;
+    while done < steps {
+        let n = round.min(steps - done);
+        for r in runners.iter_mut() {
+            r.run(n)?;
+        }
+        done += n;
+    }
+    Ok(runners.into_iter().map(Runner::result).collect())
+}
