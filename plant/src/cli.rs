@@ -219,6 +219,9 @@ pub struct ParamsArgs {
     /// PI gain set: paper or zn-rule.
     #[arg(long, value_parser = parse_gains)]
     pub gains: Option<GainSet>,
+    /// Control period for the sampled-loop poles (s).
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.001)]
+    pub dt: f64,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -282,6 +285,7 @@ fn params(args: ParamsArgs) -> Result<()> {
         magnets: args.magnets,
         gamma0_hm: args.gamma0,
         gains: args.gains.unwrap_or(GainSet::Paper),
+        dt_s: args.dt,
         ..Scenario::default()
     };
     if !matches!(args.vehicle, VehicleKind::Mg1 | VehicleKind::Mg2) {

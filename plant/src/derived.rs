@@ -34,8 +34,16 @@ pub struct DerivedParams {
     /// Lateral LQR gains on (u, u̇), numerically from the Riccati equation and in closed form.
     pub lqr_gain: [f64; 2],
     pub lqr_gain_closed_form: [f64; 2],
-    /// Roots (re, im) of Γ0 s³ + (Kp + R0 h_z0) s² + Ki s + 2 R0 g (single-magnet vertical loop).
+    /// Roots (re, im) of Γ0 s³ + (Kp + R0 h_z0) s² + Ki s + 2 R0 ρ g: the heave loop (ρ = 1)
+    /// and the pitch loop (ρ = M0 Σd_k² / (K I_T)).
     pub vertical_loop_poles: Vec<[f64; 2]>,
+    pub pitch_ratio: f64,
+    pub pitch_loop_poles: Vec<[f64; 2]>,
+    /// Largest |z| (but the neutral z = 1 gap mode) of the sampled heave and pitch loops at the
+    /// scenario's period (voltage held over each period): below 1 is stable.
+    pub period_s: f64,
+    pub sampled_heave_max_abs_z: f64,
+    pub sampled_pitch_max_abs_z: f64,
     pub magnet_offsets_m: Vec<f64>,
     pub units: BTreeMap<&'static str, &'static str>,
 }
@@ -53,14 +61,34 @@ impl DerivedParams {
         let psi = v.psi0() * (1.0 + c.psi_extra_ratio);
         let lqr = maglev_controller::lqr::LateralLqr::new(v.total_mass_kg(), psi, 1.0)?;
         let (g1, g2) = lqr.gains();
-        let poles = maglev_controller::vertical_loop_poles(
-            v.gamma0_hm,
-            c.kp,
-            c.ki,
-            v.resistance_ohm,
-            v.gap_z0_m,
-            GRAVITY_M_PER_S2,
-        );
+        let rho = maglev_controller::pitch_ratio(v);
+        let poles_for = |ratio: f64| {
+            maglev_controller::vertical_loop_poles(
+                v.gamma0_hm,
+                c.kp,
+                c.ki,
+                v.resistance_ohm,
+                v.gap_z0_m,
+                GRAVITY_M_PER_S2 * ratio,
+            )
+        };
+        let sampled_max = |ratio: f64| {
+            maglev_controller::sampled_vertical_loop_poles(
+                v.gamma0_hm,
+                c.kp,
+                c.ki,
+                v.resistance_ohm,
+                v.gap_z0_m,
+                GRAVITY_M_PER_S2 * ratio,
+                m.dt_s,
+            )
+            .iter()
+            .map(|z| z.norm())
+            .filter(|n| (n - 1.0).abs() > 1e-9)
+            .fold(0.0, f64::max)
+        };
+        let poles = poles_for(1.0);
+        let as_pairs = |p: &[nalgebra::Complex<f64>]| p.iter().map(|p| [p.re, p.im]).collect();
         let force =
             crate::magnet::MagnetModel::new(v).force(v.gamma_z0(), v.gap_z0_m, 0.0, v.gap_y0_m);
         let units = [
@@ -83,6 +111,8 @@ impl DerivedParams {
             ("Ki", "V/(A/m·s)"),
             ("lqr_gain", "N/m, N·s/m"),
             ("vertical_loop_poles", "1/s"),
+            ("pitch_loop_poles", "1/s"),
+            ("period_s", "s"),
         ]
         .into_iter()
         .collect();
@@ -109,7 +139,12 @@ impl DerivedParams {
             Ki: c.ki,
             lqr_gain: [g1, g2],
             lqr_gain_closed_form: [psi, (2.0 * v.total_mass_kg() * psi).sqrt()],
-            vertical_loop_poles: poles.iter().map(|p| [p.re, p.im]).collect(),
+            vertical_loop_poles: as_pairs(&poles),
+            pitch_ratio: rho,
+            pitch_loop_poles: as_pairs(&poles_for(rho)),
+            period_s: m.dt_s,
+            sampled_heave_max_abs_z: sampled_max(1.0),
+            sampled_pitch_max_abs_z: sampled_max(rho),
             magnet_offsets_m: (0..v.magnets).map(|k| v.magnet_offset_m(k)).collect(),
             units,
         })
