@@ -3,11 +3,21 @@
 //! - [`params`]: the paper's tables and what it derives from them;
 //! - [`scenario`]: a run's settings (`--scenario FILE.toml`, `DIR/scenario.toml`);
 //! - [`messages`]: the fixed-layout samples and commands exchanged once per period;
-//! - [`report`]: what a run writes (`summary.json`).
+//! - [`contract`]: run ids, service names, the layout hash and the handshake;
+//! - [`ipc`]: the iceoryx2 node and each channel's service, shared by both sides;
+//! - [`clock`]: the deadline clock and absolute-schedule waiting;
+//! - [`latency`]: loop latency histograms and their interval log;
+//! - [`rt`]: core pinning and real-time scheduling requests;
+//! - [`report`]: what a run writes (`summary.json`, `report.json`).
 //!
 //! No physics, no control law, no process management lives here.
 
+pub mod clock;
+pub mod contract;
+pub mod ipc;
+pub mod latency;
 pub mod messages;
 pub mod params;
 pub mod report;
+pub mod rt;
 pub mod scenario;

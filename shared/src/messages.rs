@@ -5,10 +5,12 @@
 //! sees bit-identical inputs in both.
 
 use crate::params::{ControlParams, LateralReference, VehicleParams, MAX_MAGNETS};
+use iceoryx2::prelude::ZeroCopySend;
 
 /// What one magnet's electronics measure.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("maglev::MagnetSample")]
 pub struct MagnetSample {
     /// Levitation air gap h_z (m).
     pub gap_z_m: f64,
@@ -24,7 +26,8 @@ pub struct MagnetSample {
 
 /// The car's rigid-body state, as an inertial unit on board would measure it.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("maglev::CarSample")]
 pub struct CarSample {
     /// Lateral displacement of the midpoint u_lc (m) and its rate (m/s).
     pub lateral_m: f64,
@@ -42,7 +45,8 @@ pub struct CarSample {
 
 /// Plant → controller, once per period.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("maglev::StateSample")]
 pub struct StateSample {
     /// Period number, from 0.
     pub seq: u64,
@@ -73,7 +77,8 @@ impl Default for StateSample {
 
 /// Controller → plant, answering one [`StateSample`].
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("maglev::Command")]
 pub struct Command {
     /// The `seq` of the sample this answers.
     pub answers_seq: u64,
@@ -110,7 +115,8 @@ impl Default for Command {
 /// controller attaches. The controller holds no parameters of its own: the plant's scenario is
 /// the single source.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("maglev::ControllerSetup")]
 pub struct ControllerSetup {
     /// Control period (s): the PI integrates over it.
     pub period_s: f64,

@@ -59,3 +59,74 @@ pub struct Summary {
     pub duration_s: f64,
     pub dt_s: f64,
 }
+
+/// The loop's timing over a real-time run (`report.json` → `"loop"`), times in ns.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LoopReport {
+    pub period_ns: u64,
+    /// Reply deadline, from the start of each period.
+    pub deadline_ns: u64,
+    /// `realtime` or `lockstep`; the plant's waiting (`sleep`, `spin`, `hybrid`).
+    pub pace: String,
+    pub waiting: String,
+    pub cycles: u64,
+    /// Periods whose matching command was not in by the deadline (the last command was held).
+    pub deadline_misses: u64,
+    /// Periods in which the plant itself woke after the reply deadline (the machine's fault).
+    pub late_wakeups: u64,
+    /// Misses in periods where the plant woke in time: the loop's own misses.
+    pub misses_excluding_late_wakeups: u64,
+    /// Commands that arrived for an earlier period: counted and discarded.
+    pub late_replies: u64,
+    /// Commands rejected as invalid (non-finite or out-of-range values, wrong sequence number).
+    pub rejected_commands: u64,
+    pub controller_restarts: u64,
+    /// Whole periods skipped because the plant fell more than a period behind its schedule.
+    pub overruns: u64,
+    /// The plant's own step budget assumed for the default deadline.
+    pub step_budget_ns: u64,
+    pub round_trip_ns: crate::latency::Percentiles,
+    pub plant_to_controller_ns: crate::latency::Percentiles,
+    pub controller_compute_ns: crate::latency::Percentiles,
+    pub controller_to_plant_ns: crate::latency::Percentiles,
+    pub wakeup_late_ns: crate::latency::Percentiles,
+    /// Cost of the plant's step + observation per period.
+    pub plant_step_ns: crate::latency::Percentiles,
+}
+
+/// The two processes and where they ran.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ProcessReport {
+    pub plant_pid: u32,
+    pub controller_pid: Option<u32>,
+    pub plant_core: Option<usize>,
+    pub controller_core: Option<usize>,
+    pub plant_rt: crate::rt::RtOutcome,
+}
+
+/// One entry of the fault timeline (`report.json` → `"faults"`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FaultRecord {
+    pub kind: String,
+    pub injected_at_s: Option<f64>,
+    pub detected_at_s: Option<f64>,
+    pub detection_latency_ns: Option<u64>,
+    pub recovered_at_s: Option<f64>,
+    pub min_gap_z: f64,
+    pub max_a_l: f64,
+    pub contact: bool,
+}
+
+/// `report.json` of a real-time run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunReport {
+    pub run_id: String,
+    #[serde(rename = "loop")]
+    pub loop_: LoopReport,
+    pub vehicle: VehicleSummary,
+    pub faults: Vec<FaultRecord>,
+    pub processes: ProcessReport,
+    /// How the run ended: `completed`, `interrupted` (Ctrl-C), `controller_lost`, ….
+    pub ended: String,
+    pub duration_s: f64,
+}

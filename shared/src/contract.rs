@@ -1,0 +1,232 @@
+//! How the two processes find and trust each other: service names and the iceoryx2 prefix
+//! derived from a run id, the layout hash, and the handshake messages (whose own layout never
+//! changes, so that a controller of another layout can always be told why it is refused).
+//!
+//! Connection sequence (docs/PROTOCOL.md):
+//! 1. the plant creates every service of the run, then starts (or waits for) the controller;
+//! 2. the controller opens `hello` and `welcome` and publishes [`Hello`] (`kind = HELLO`) with
+//!    its [`layout_hash`] until it receives a [`Welcome`];
+//! 3. the plant answers with `Welcome { accepted: 0 }` and stops if the hashes differ, or
+//!    `accepted: 1`; the controller then opens the data services and publishes
+//!    `Hello { kind = READY }`;
+//! 4. the plant publishes the [`ControllerSetup`](crate::messages::ControllerSetup), then one
+//!    [`StateSample`](crate::messages::StateSample) per period, each answered by one
+//!    [`Command`](crate::messages::Command).
+
+use crate::messages::{Command, ControllerSetup, MagnetSample, StateSample};
+use crate::params::MAX_MAGNETS;
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Bumped whenever the meaning (not only the layout) of a message changes.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// `b"MAGLEVH1"`, little-endian: identifies handshake messages.
+pub const HANDSHAKE_MAGIC: u64 = u64::from_le_bytes(*b"MAGLEVH1");
+
+const fn fnv1a(words: &[u64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut i = 0;
+    while i < words.len() {
+        let bytes = words[i].to_le_bytes();
+        let mut j = 0;
+        while j < 8 {
+            h ^= bytes[j] as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            j += 1;
+        }
+        i += 1;
+    }
+    h
+}
+
+macro_rules! layout_words {
+    ($($t:ty { $($f:ident),* }),* $(,)?) => {
+        [PROTOCOL_VERSION as u64, MAX_MAGNETS as u64,
+         $(core::mem::size_of::<$t>() as u64, core::mem::align_of::<$t>() as u64,
+           $(core::mem::offset_of!($t, $f) as u64,)*)*]
+    };
+}
+
+/// A hash of the data messages' layout (sizes, alignments, field offsets, capacity) and the
+/// protocol version. Both processes compute it at compile time; they talk only if they agree.
+pub const LAYOUT_HASH: u64 = fnv1a(&layout_words!(
+    MagnetSample { gap_z_m, gap_z_rate_m_per_s, current_a, offset_y_m, offset_y_rate_m_per_s },
+    StateSample { seq, t_sim_s, sent_ns, magnets, car, magnet },
+    Command { answers_seq, received_ns, sent_ns, magnets, lateral_force_n, yaw_moment_nm, voltage_v },
+    ControllerSetup { period_s, magnets, lateral_reference, gamma_z0, voltage0_v, kp, ki,
+        supply_limit_v, mass_kg, car_length_m, psi0_n_per_m, psi_extra_n_per_m, gap_y0_m, offset_m },
+));
+
+pub const fn layout_hash() -> u64 {
+    LAYOUT_HASH
+}
+
+/// A [`StateSample`] with this `seq` ends the run: the controller exits cleanly.
+pub const SHUTDOWN_SEQ: u64 = u64::MAX;
+
+/// `Hello::kind`: the controller asks to be admitted.
+pub const HELLO: u32 = 0;
+/// `Hello::kind`: the controller's data ports exist; the plant may start.
+pub const READY: u32 = 1;
+
+/// Controller → plant during the handshake. Fixed layout across all versions.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("maglev::Hello")]
+pub struct Hello {
+    pub magic: u64,
+    pub layout_hash: u64,
+    pub protocol: u32,
+    pub kind: u32,
+    pub pid: u64,
+}
+
+impl Hello {
+    pub fn new(kind: u32) -> Self {
+        Self {
+            magic: HANDSHAKE_MAGIC,
+            layout_hash: LAYOUT_HASH,
+            protocol: PROTOCOL_VERSION,
+            kind,
+            pid: std::process::id() as u64,
+        }
+    }
+}
+
+/// Plant → controller during the handshake. Fixed layout across all versions.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("maglev::Welcome")]
+pub struct Welcome {
+    pub magic: u64,
+    /// The plant's own layout hash, so a refused controller can say what it should have been.
+    pub layout_hash: u64,
+    pub protocol: u32,
+    /// 1 if admitted, 0 if refused.
+    pub accepted: u32,
+    /// The pid of the controller this answers.
+    pub controller_pid: u64,
+}
+
+/// The named channels of one run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Channel {
+    /// [`Hello`], controller → plant.
+    Hello,
+    /// [`Welcome`], plant → controller.
+    Welcome,
+    /// [`ControllerSetup`], plant → controller, once per attach.
+    Setup,
+    /// [`StateSample`], plant → controller, once per period.
+    State,
+    /// [`Command`], controller → plant, once per period.
+    Command,
+    /// Event, plant → controller: "a state sample is waiting" (for `--wait event`).
+    Wake,
+}
+
+impl Channel {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Hello => "hello",
+            Self::Welcome => "welcome",
+            Self::Setup => "setup",
+            Self::State => "state",
+            Self::Command => "command",
+            Self::Wake => "wake",
+        }
+    }
+}
+
+/// Identifies one run: its services are `maglev/<id>/<channel>` and its iceoryx2 files carry the
+/// prefix `mglv_<id>_`, so concurrent runs never see each other.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunId(String);
+
+/// Longest run id: iceoryx2 file names must stay short.
+pub const RUN_ID_MAX_LEN: usize = 24;
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum RunIdError {
+    #[error("run id '{0}' is invalid: use 1 to {RUN_ID_MAX_LEN} characters from a-z, A-Z, 0-9 and '-'")]
+    Invalid(String),
+}
+
+impl RunId {
+    pub fn new(id: &str) -> Result<Self, RunIdError> {
+        let ok = !id.is_empty()
+            && id.len() <= RUN_ID_MAX_LEN
+            && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-');
+        if ok {
+            Ok(Self(id.to_string()))
+        } else {
+            Err(RunIdError::Invalid(id.to_string()))
+        }
+    }
+
+    /// A fresh id from the pid and the clock.
+    pub fn generate() -> Self {
+        let nanos = crate::clock::monotonic_ns();
+        Self(format!("{}-{:x}", std::process::id(), nanos & 0xff_ffff))
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    pub fn service_name(&self, channel: Channel) -> String {
+        format!("maglev/{}/{}", self.0, channel.name())
+    }
+
+    /// The iceoryx2 prefix of every file of this run.
+    pub fn prefix(&self) -> String {
+        format!("mglv_{}_", self.0)
+    }
+
+    /// An iceoryx2 configuration scoped to this run.
+    pub fn iceoryx_config(&self) -> iceoryx2::config::Config {
+        use iceoryx2::prelude::*;
+        let mut config = iceoryx2::config::Config::default();
+        config.global.prefix = FileName::new(self.prefix().as_bytes())
+            .expect("a validated run id makes a valid file name");
+        config
+    }
+}
+
+impl std::fmt::Display for RunId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_ids_are_validated_and_scope_everything() {
+        let id = RunId::new("abc-12").unwrap();
+        assert_eq!(id.service_name(Channel::State), "maglev/abc-12/state");
+        assert_eq!(id.prefix(), "mglv_abc-12_");
+        let _ = id.iceoryx_config();
+        for bad in ["", "a/b", "a b", "ä", &"x".repeat(RUN_ID_MAX_LEN + 1)] {
+            assert!(RunId::new(bad).is_err(), "{bad:?} accepted");
+        }
+        let g = RunId::generate();
+        assert!(RunId::new(g.as_str()).is_ok());
+    }
+
+    #[test]
+    fn handshake_layout_is_fixed() {
+        // These two must never change: they are how a mismatch is explained.
+        assert_eq!(std::mem::size_of::<Hello>(), 32);
+        assert_eq!(std::mem::size_of::<Welcome>(), 32);
+        assert_eq!(HANDSHAKE_MAGIC.to_le_bytes(), *b"MAGLEVH1");
+    }
+
+    #[test]
+    fn layout_hash_depends_on_the_layout() {
+        assert_ne!(LAYOUT_HASH, 0);
+        assert_ne!(fnv1a(&[1, 2, 3]), fnv1a(&[1, 2, 4]));
+    }
+}

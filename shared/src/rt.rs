@@ -1,0 +1,104 @@
+//! Real-time settings for either process: core pinning, SCHED_FIFO, locked memory and the CPU's
+//! wake-up latency. Each is a request that may be refused (no privilege, no such core); a refusal
+//! is reported in plain words, never silently ignored, and never fatal.
+
+use std::fs::File;
+use std::io::Write;
+
+/// What was asked and what was granted, for the report and the terminal.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RtOutcome {
+    pub core: Option<usize>,
+    pub pinned: bool,
+    pub sched_fifo: bool,
+    pub mlockall: bool,
+    pub cpu_dma_latency: bool,
+    /// One line per refusal.
+    pub refusals: Vec<String>,
+}
+
+/// Pins the calling thread to `core`.
+pub fn pin_to_core(core: usize, out: &mut RtOutcome) {
+    out.core = Some(core);
+    let ids = core_affinity::get_core_ids().unwrap_or_default();
+    match ids.into_iter().find(|c| c.id == core) {
+        Some(id) if core_affinity::set_for_current(id) => out.pinned = true,
+        Some(_) => out
+            .refusals
+            .push(format!("pinning to core {core} was refused by the kernel")),
+        None => out
+            .refusals
+            .push(format!("core {core} does not exist on this machine: not pinned")),
+    }
+}
+
+/// SCHED_FIFO at `priority` and mlockall; returns the handle that keeps the CPU's DMA latency at
+/// 0 while it lives when `dma_latency` is set.
+pub fn request_realtime(priority: i32, dma_latency: bool, out: &mut RtOutcome) -> Option<File> {
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
+    // SAFETY: plain syscalls on the calling thread with valid arguments.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
+        out.sched_fifo = true;
+    } else {
+        out.refusals.push(format!(
+            "SCHED_FIFO priority {priority} was refused: {}",
+            std::io::Error::last_os_error()
+        ));
+    }
+    // SAFETY: as above.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+        out.mlockall = true;
+    } else {
+        out.refusals.push(format!(
+            "mlockall was refused: {}",
+            std::io::Error::last_os_error()
+        ));
+    }
+    if !dma_latency {
+        return None;
+    }
+    // Holding /dev/cpu_dma_latency open with 0 keeps the CPU out of deep idle states.
+    match File::options().write(true).open("/dev/cpu_dma_latency") {
+        Ok(mut f) => match f.write_all(&0i32.to_ne_bytes()) {
+            Ok(()) => {
+                out.cpu_dma_latency = true;
+                Some(f)
+            }
+            Err(e) => {
+                out.refusals
+                    .push(format!("writing /dev/cpu_dma_latency was refused: {e}"));
+                None
+            }
+        },
+        Err(e) => {
+            out.refusals
+                .push(format!("/dev/cpu_dma_latency cannot be opened: {e}"));
+            None
+        }
+    }
+}
+
+static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+extern "C" fn on_stop_signal(_: libc::c_int) {
+    STOP.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Turns SIGINT and SIGTERM into a flag the loop polls, so a stop still ends the run cleanly
+/// (report written, peer told, shared memory released).
+pub fn install_stop_handler() {
+    let handler = on_stop_signal as extern "C" fn(libc::c_int);
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, handler as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, handler as *const () as libc::sighandler_t);
+    }
+}
+
+/// True once SIGINT or SIGTERM arrived.
+#[inline]
+pub fn stop_requested() -> bool {
+    STOP.load(std::sync::atomic::Ordering::Relaxed)
+}
