@@ -171,7 +171,16 @@ fn run(cli: Cli) -> Result<ExitCode> {
     };
     let mut law = ControlLaw::new(&setup).context("the plant's setup")?;
     let mut cmd = Command::default();
-    serve(&node, &run, &cli, &state_sub, &cmd_pub, wake.as_ref(), &mut law, &mut cmd)?;
+    serve(
+        &node,
+        &run,
+        &cli,
+        &state_sub,
+        &cmd_pub,
+        wake.as_ref(),
+        &mut law,
+        &mut cmd,
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 

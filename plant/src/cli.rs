@@ -30,6 +30,9 @@ pub struct Cli {
 pub enum Command {
     /// Simulate a crossing offline (plant and controller in-process).
     Simulate(Box<SimulateArgs>),
+    /// The real-time run: plant and controller processes over iceoryx2, fixed period, deadlines,
+    /// latency measured live.
+    Run(Box<RunArgs>),
     /// Print the parameters derived from Tables 1–3 (κ0, Γ0, Ψ0, Υ0, γ_z0, f_v1, f_L1, M0, …).
     Params(ParamsArgs),
 }
@@ -205,6 +208,110 @@ pub struct SimulateArgs {
     pub quiet: bool,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PaceArg {
+    /// Fixed period on the wall clock, with deadlines.
+    Realtime,
+    /// Every command awaited, no sleeping: as fast as possible, bit-identical to `simulate`.
+    Lockstep,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum WaitingArg {
+    /// clock_nanosleep to each period start.
+    Sleep,
+    /// Busy-wait to each period start.
+    Spin,
+    /// Sleep, then spin the last --spin-us.
+    Hybrid,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerArg {
+    /// Start maglev-controller as a child process, pinned to --controller-core.
+    Spawn,
+    /// Wait for a controller started by hand with the printed run id.
+    External,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerWaitArg {
+    /// The controller busy-polls for samples.
+    Spin,
+    /// The controller sleeps on an iceoryx2 event the plant notifies.
+    Event,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output directory: scenario.toml, timeseries.csv, summary.json, report.json, latency.hlog.
+    #[arg(long, value_name = "DIR", default_value = "runs/run")]
+    pub out: PathBuf,
+    /// Control period (µs); the integration step equals it. [default: the scenario's dt, 1000]
+    #[arg(long, value_name = "MICROSECONDS")]
+    pub period_us: Option<u64>,
+    /// Reply deadline from each period's start (µs). [default: the period minus the plant's own
+    /// step budget, measured at start-up]
+    #[arg(long, value_name = "MICROSECONDS")]
+    pub deadline_us: Option<u64>,
+    /// realtime (wall-clock period) or lockstep (as fast as possible, every command awaited).
+    #[arg(long, value_enum, default_value_t = PaceArg::Realtime)]
+    pub pace: PaceArg,
+    /// How the plant waits for each period.
+    #[arg(long, value_enum, default_value_t = WaitingArg::Hybrid)]
+    pub waiting: WaitingArg,
+    /// With --waiting hybrid: spin this long before each period (µs).
+    #[arg(long, value_name = "MICROSECONDS", default_value_t = 200)]
+    pub spin_us: u64,
+    /// Who starts the controller.
+    #[arg(long, value_enum, default_value_t = ControllerArg::Spawn)]
+    pub controller: ControllerArg,
+    /// The controller binary to spawn. [default: maglev-controller beside this binary]
+    #[arg(long, value_name = "PATH")]
+    pub controller_bin: Option<PathBuf>,
+    /// How the spawned controller waits for samples.
+    #[arg(long, value_enum, default_value_t = ControllerWaitArg::Spin)]
+    pub controller_wait: ControllerWaitArg,
+    /// Run id: names the services and the iceoryx2 files. [default: generated]
+    #[arg(long)]
+    pub run_id: Option<String>,
+    /// Core for the plant.
+    #[arg(long, default_value_t = 0)]
+    pub plant_core: usize,
+    /// Core for the spawned controller.
+    #[arg(long, default_value_t = 1)]
+    pub controller_core: usize,
+    /// Do not pin either process.
+    #[arg(long)]
+    pub no_pin: bool,
+    /// Ask for SCHED_FIFO and locked memory for both processes (reports plainly if refused).
+    #[arg(long)]
+    pub rt: bool,
+    /// SCHED_FIFO priority with --rt.
+    #[arg(long, default_value_t = 80)]
+    pub rt_priority: i32,
+    /// With --rt, also hold /dev/cpu_dma_latency at 0 (root only).
+    #[arg(long)]
+    pub dma_latency: bool,
+    /// How long a controller may take to attach (s).
+    #[arg(long, default_value_t = 10.0)]
+    pub connect_timeout_s: f64,
+    /// Lockstep: how long one command may take before the controller counts as lost (s).
+    #[arg(long, default_value_t = 10.0)]
+    pub lockstep_timeout_s: f64,
+    /// Write every N-th period to timeseries.csv.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub timeseries_every: u64,
+    /// Do not write timeseries.csv.
+    #[arg(long)]
+    pub no_timeseries: bool,
+    /// No status line.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
 #[derive(Debug, Args)]
 pub struct ParamsArgs {
     /// mg1 or mg2.
@@ -230,6 +337,7 @@ pub struct ParamsArgs {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(args) => simulate(*args),
+        Command::Run(args) => crate::run_cmd::run(*args),
         Command::Params(args) => params(args),
     }
 }

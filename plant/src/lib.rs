@@ -22,6 +22,8 @@ pub mod newmark;
 pub mod observe;
 pub mod offline;
 pub mod output;
+pub mod rig;
 pub mod rng;
+pub mod run_cmd;
 pub mod simulation;
 pub mod verification;

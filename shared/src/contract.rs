@@ -50,11 +50,46 @@ macro_rules! layout_words {
 /// A hash of the data messages' layout (sizes, alignments, field offsets, capacity) and the
 /// protocol version. Both processes compute it at compile time; they talk only if they agree.
 pub const LAYOUT_HASH: u64 = fnv1a(&layout_words!(
-    MagnetSample { gap_z_m, gap_z_rate_m_per_s, current_a, offset_y_m, offset_y_rate_m_per_s },
-    StateSample { seq, t_sim_s, sent_ns, magnets, car, magnet },
-    Command { answers_seq, received_ns, sent_ns, magnets, lateral_force_n, yaw_moment_nm, voltage_v },
-    ControllerSetup { period_s, magnets, lateral_reference, gamma_z0, voltage0_v, kp, ki,
-        supply_limit_v, mass_kg, car_length_m, psi0_n_per_m, psi_extra_n_per_m, gap_y0_m, offset_m },
+    MagnetSample {
+        gap_z_m,
+        gap_z_rate_m_per_s,
+        current_a,
+        offset_y_m,
+        offset_y_rate_m_per_s
+    },
+    StateSample {
+        seq,
+        t_sim_s,
+        sent_ns,
+        magnets,
+        car,
+        magnet
+    },
+    Command {
+        answers_seq,
+        received_ns,
+        sent_ns,
+        magnets,
+        lateral_force_n,
+        yaw_moment_nm,
+        voltage_v
+    },
+    ControllerSetup {
+        period_s,
+        magnets,
+        lateral_reference,
+        gamma_z0,
+        voltage0_v,
+        kp,
+        ki,
+        supply_limit_v,
+        mass_kg,
+        car_length_m,
+        psi0_n_per_m,
+        psi_extra_n_per_m,
+        gap_y0_m,
+        offset_m
+    },
 ));
 
 pub const fn layout_hash() -> u64 {
@@ -148,7 +183,9 @@ pub const RUN_ID_MAX_LEN: usize = 24;
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum RunIdError {
-    #[error("run id '{0}' is invalid: use 1 to {RUN_ID_MAX_LEN} characters from a-z, A-Z, 0-9 and '-'")]
+    #[error(
+        "run id '{0}' is invalid: use 1 to {RUN_ID_MAX_LEN} characters from a-z, A-Z, 0-9 and '-'"
+    )]
     Invalid(String),
 }
 

@@ -14,7 +14,8 @@ pub type Service = ipc::Service;
 pub type IpcNode = Node<Service>;
 pub type Pub<T> = Publisher<Service, T, ()>;
 pub type Sub<T> = Subscriber<Service, T, ()>;
-pub type PubSubFactory<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Service, T, ()>;
+pub type PubSubFactory<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Service, T, ()>;
 pub type EventFactory = iceoryx2::service::port_factory::event::PortFactory<Service>;
 pub type WakeNotifier = Notifier<Service>;
 pub type WakeListener = Listener<Service>;

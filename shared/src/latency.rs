@@ -123,16 +123,22 @@ impl Percentiles {
     }
 }
 
-type Interval = (Duration, Duration, Box<Histograms>);
+/// One interval handed to the writer: its start and length, its histograms, and whatever the
+/// loop wants reported with it (counters for a status line).
+type Interval<C> = (Duration, Duration, Box<Histograms>, C);
+
+/// Called by the writer thread for each finished interval (e.g. to print a status line), so the
+/// real-time thread never computes percentiles or formats text.
+pub type OnInterval<C> = Box<dyn FnMut(&Histograms, &C) + Send>;
 
 /// Records every period into whole-run and per-second histograms and streams the latter to an
 /// interval log.
-pub struct LatencyRecorder {
+pub struct LatencyRecorder<C: Copy + Send + 'static = ()> {
     total: Histograms,
     interval: Box<Histograms>,
     interval_start_ns: u64,
     log_start_ns: u64,
-    to_writer: Option<SyncSender<Interval>>,
+    to_writer: Option<SyncSender<Interval<C>>>,
     spares: Option<Receiver<Box<Histograms>>>,
     writer: Option<JoinHandle<std::io::Result<()>>>,
 }
@@ -142,10 +148,14 @@ const INTERVAL_NS: u64 = 1_000_000_000;
 /// Spare interval sets in circulation: the writer may lag this many seconds behind.
 const SPARES: usize = 4;
 
-impl LatencyRecorder {
-    /// `log`: where to write the interval log (`None`: keep totals only). `start_ns`: the loop's
-    /// start on the monotonic clock.
-    pub fn new(log: Option<&Path>, start_ns: u64) -> std::io::Result<Self> {
+impl<C: Copy + Send + 'static> LatencyRecorder<C> {
+    /// `log`: where to write the interval log; `on_interval`: called off the real-time thread for
+    /// each interval. With neither, only totals are kept. `start_ns`: the loop's start.
+    pub fn new(
+        log: Option<&Path>,
+        on_interval: Option<OnInterval<C>>,
+        start_ns: u64,
+    ) -> std::io::Result<Self> {
         let mut rec = Self {
             total: Histograms::new(),
             interval: Box::new(Histograms::new()),
@@ -155,16 +165,18 @@ impl LatencyRecorder {
             spares: None,
             writer: None,
         };
-        if let Some(path) = log {
-            let file = std::fs::File::create(path)?;
-            let (to_writer, from_loop) = sync_channel::<Interval>(SPARES + 1);
+        if log.is_some() || on_interval.is_some() {
+            let file = log.map(std::fs::File::create).transpose()?;
+            let (to_writer, from_loop) = sync_channel::<Interval<C>>(SPARES + 1);
             let (to_loop, spares) = sync_channel::<Box<Histograms>>(SPARES + 1);
             for _ in 0..SPARES {
-                to_loop.send(Box::new(Histograms::new())).expect("fresh channel");
+                to_loop
+                    .send(Box::new(Histograms::new()))
+                    .expect("fresh channel");
             }
             let handle = std::thread::Builder::new()
                 .name("latency-log".into())
-                .spawn(move || write_log(file, from_loop, to_loop))?;
+                .spawn(move || write_log(file, on_interval, from_loop, to_loop))?;
             rec.to_writer = Some(to_writer);
             rec.spares = Some(spares);
             rec.writer = Some(handle);
@@ -178,9 +190,9 @@ impl LatencyRecorder {
         self.interval.record(metric, ns);
     }
 
-    /// Hands the interval to the writer once a second. Cheap when it is not time yet; never
-    /// blocks (without a spare, the interval simply goes on).
-    pub fn tick(&mut self, now_ns: u64) {
+    /// Hands the interval to the writer once a second, with `counters`. Cheap when it is not
+    /// time yet; never blocks (without a spare, the interval simply goes on).
+    pub fn tick(&mut self, now_ns: u64, counters: C) {
         if now_ns < self.interval_start_ns + INTERVAL_NS {
             return;
         }
@@ -189,7 +201,7 @@ impl LatencyRecorder {
                 let full = std::mem::replace(&mut self.interval, spare);
                 let start = Duration::from_nanos(self.interval_start_ns - self.log_start_ns);
                 let length = Duration::from_nanos(now_ns - self.interval_start_ns);
-                let _ = tx.try_send((start, length, full));
+                let _ = tx.try_send((start, length, full, counters));
                 self.interval_start_ns = now_ns;
             }
         } else {
@@ -203,12 +215,12 @@ impl LatencyRecorder {
     }
 
     /// Flushes the last interval and closes the log.
-    pub fn finish(mut self, now_ns: u64) -> std::io::Result<Histograms> {
+    pub fn finish(mut self, now_ns: u64, counters: C) -> std::io::Result<Histograms> {
         if let Some(tx) = self.to_writer.take() {
             let start = Duration::from_nanos(self.interval_start_ns - self.log_start_ns);
             let length = Duration::from_nanos(now_ns.saturating_sub(self.interval_start_ns));
             let last = std::mem::take(&mut self.interval);
-            let _ = tx.send((start, length, last));
+            let _ = tx.send((start, length, last, counters));
         }
         if let Some(h) = self.writer.take() {
             h.join().expect("latency log writer panicked")?;
@@ -217,9 +229,10 @@ impl LatencyRecorder {
     }
 }
 
-fn write_log(
-    mut file: std::fs::File,
-    intervals: Receiver<Interval>,
+fn write_log<C>(
+    mut file: Option<std::fs::File>,
+    mut on_interval: Option<OnInterval<C>>,
+    intervals: Receiver<Interval<C>>,
     spares: SyncSender<Box<Histograms>>,
 ) -> std::io::Result<()> {
     use std::io::Write;
@@ -230,23 +243,36 @@ fn write_log(
             .add_comment("maglev-hil loop latency, values in nanoseconds")
             .with_start_time(std::time::SystemTime::now())
             .begin_log_with(&mut buffer, &mut serializer)?;
-        let _ = log.write_comment("tags: round_trip plant_to_controller controller_compute controller_to_plant wakeup_late");
+        let _ = log.write_comment(
+            "tags: round_trip plant_to_controller controller_compute controller_to_plant wakeup_late",
+        );
     }
-    file.write_all(&buffer)?;
-    for (start, length, mut h) in intervals {
-        buffer.clear();
-        {
-            let mut log = IntervalLogWriterBuilder::new().begin_log_with(&mut buffer, &mut serializer)?;
-            for m in METRICS {
-                log.write_histogram(h.get(m), start, length, Tag::new(m.tag()))
-                    .map_err(|e| std::io::Error::other(format!("{e:?}")))?;
+    if let Some(f) = file.as_mut() {
+        f.write_all(&buffer)?;
+    }
+    for (start, length, mut h, counters) in intervals {
+        if let Some(f) = file.as_mut() {
+            buffer.clear();
+            {
+                let mut log =
+                    IntervalLogWriterBuilder::new().begin_log_with(&mut buffer, &mut serializer)?;
+                for m in METRICS {
+                    log.write_histogram(h.get(m), start, length, Tag::new(m.tag()))
+                        .map_err(|e| std::io::Error::other(format!("{e:?}")))?;
+                }
             }
+            f.write_all(&buffer)?;
         }
-        file.write_all(&buffer)?;
+        if let Some(cb) = on_interval.as_mut() {
+            cb(&h, &counters);
+        }
         h.reset();
         let _ = spares.try_send(h);
     }
-    file.flush()
+    if let Some(f) = file.as_mut() {
+        f.flush()?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -259,15 +285,15 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("maglev-lat-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("latency.hlog");
-        let mut rec = LatencyRecorder::new(Some(&path), 0).unwrap();
+        let mut rec = LatencyRecorder::<()>::new(Some(&path), None, 0).unwrap();
         for s in 0..3u64 {
             for i in 0..1000u64 {
                 rec.record(Metric::RoundTrip, 1000 + i);
                 rec.record(Metric::WakeupLate, 50);
             }
-            rec.tick((s + 1) * INTERVAL_NS);
+            rec.tick((s + 1) * INTERVAL_NS, ());
         }
-        let totals = rec.finish(3 * INTERVAL_NS + 10).unwrap();
+        let totals = rec.finish(3 * INTERVAL_NS + 10, ()).unwrap();
         let p = totals.percentiles(Metric::RoundTrip);
         assert_eq!(p.count, 3000);
         assert!((1499..=1501).contains(&p.p50), "{p:?}");

@@ -17,18 +17,22 @@ pub struct RtOutcome {
     pub refusals: Vec<String>,
 }
 
-/// Pins the calling thread to `core`.
+/// Pins the calling thread to `core`. The core is checked against the machine's online cores,
+/// not against the inherited affinity mask (a child of a pinned parent would see only its
+/// parent's core).
 pub fn pin_to_core(core: usize, out: &mut RtOutcome) {
     out.core = Some(core);
-    let ids = core_affinity::get_core_ids().unwrap_or_default();
-    match ids.into_iter().find(|c| c.id == core) {
-        Some(id) if core_affinity::set_for_current(id) => out.pinned = true,
-        Some(_) => out
-            .refusals
-            .push(format!("pinning to core {core} was refused by the kernel")),
-        None => out
-            .refusals
-            .push(format!("core {core} does not exist on this machine: not pinned")),
+    // SAFETY: sysconf has no preconditions.
+    let online = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1) as usize;
+    if core >= online {
+        out.refusals.push(format!(
+            "core {core} does not exist on this machine ({online} online): not pinned"
+        ));
+    } else if core_affinity::set_for_current(core_affinity::CoreId { id: core }) {
+        out.pinned = true;
+    } else {
+        out.refusals
+            .push(format!("pinning to core {core} was refused by the kernel"));
     }
 }
 

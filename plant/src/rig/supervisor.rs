@@ -1,0 +1,115 @@
+//! The controller as a child process: started pinned to its core, tied to the plant's life
+//! (PR_SET_PDEATHSIG), stopped politely or killed, always reaped — no orphans, no zombies.
+
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+#[derive(Debug, thiserror::Error)]
+pub enum SupervisorError {
+    #[error("controller binary {0} not found: build it with `cargo build --release -p maglev-controller` (or `cargo build --release` for all), or pass --controller-bin PATH")]
+    NotFound(PathBuf),
+    #[error("cannot start the controller {path}: {source}")]
+    Spawn {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// How to start a controller.
+#[derive(Debug, Clone)]
+pub struct ControllerSpec {
+    pub bin: PathBuf,
+    pub args: Vec<String>,
+}
+
+impl ControllerSpec {
+    /// The `maglev-controller` built beside this binary.
+    pub fn sibling_binary() -> PathBuf {
+        std::env::current_exe()
+            .ok()
+            .and_then(|p| p.parent().map(|d| d.join("maglev-controller")))
+            .unwrap_or_else(|| PathBuf::from("maglev-controller"))
+    }
+}
+
+#[derive(Debug)]
+pub struct ControllerProcess {
+    child: Child,
+    pub pid: u32,
+    exit: Option<ExitStatus>,
+}
+
+impl ControllerProcess {
+    pub fn spawn(spec: &ControllerSpec) -> Result<Self, SupervisorError> {
+        if !Path::new(&spec.bin).exists() {
+            return Err(SupervisorError::NotFound(spec.bin.clone()));
+        }
+        let mut cmd = Command::new(&spec.bin);
+        cmd.args(&spec.args).stdin(Stdio::null());
+        // SAFETY: prctl is async-signal-safe; it only arms a signal for when the parent dies.
+        unsafe {
+            cmd.pre_exec(|| {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+        let child = cmd.spawn().map_err(|source| SupervisorError::Spawn {
+            path: spec.bin.clone(),
+            source,
+        })?;
+        Ok(Self {
+            pid: child.id(),
+            child,
+            exit: None,
+        })
+    }
+
+    /// The exit status if the process has ended (reaping it).
+    pub fn exited(&mut self) -> Option<ExitStatus> {
+        if self.exit.is_none() {
+            self.exit = self.child.try_wait().ok().flatten();
+        }
+        self.exit
+    }
+
+    /// SIGKILL, then reap.
+    pub fn kill(&mut self) -> Option<ExitStatus> {
+        if self.exited().is_none() {
+            // SAFETY: signalling our own child by pid.
+            unsafe { libc::kill(self.pid as libc::pid_t, libc::SIGKILL) };
+            self.exit = self.child.wait().ok();
+        }
+        self.exit
+    }
+
+    /// Waits up to `grace` for the process to end by itself, then SIGTERM and another `grace`,
+    /// then SIGKILL. Always reaps.
+    pub fn stop(&mut self, grace: Duration) -> Option<ExitStatus> {
+        for signal in [None, Some(libc::SIGTERM)] {
+            if let Some(sig) = signal {
+                if self.exited().is_none() {
+                    // SAFETY: signalling our own child by pid.
+                    unsafe { libc::kill(self.pid as libc::pid_t, sig) };
+                }
+            }
+            let until = Instant::now() + grace;
+            while Instant::now() < until {
+                if let Some(s) = self.exited() {
+                    return Some(s);
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
+        self.kill()
+    }
+}
+
+impl Drop for ControllerProcess {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
