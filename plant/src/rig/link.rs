@@ -32,6 +32,16 @@ pub struct Admitted {
     pub pid: u64,
 }
 
+/// The run's service factories: held so the services live as long as the link.
+type Factories = (
+    ipc::PubSubFactory<Hello>,
+    ipc::PubSubFactory<Welcome>,
+    ipc::PubSubFactory<ControllerSetup>,
+    ipc::PubSubFactory<StateSample>,
+    ipc::PubSubFactory<Command>,
+    ipc::EventFactory,
+);
+
 pub struct PlantLink {
     pub run: RunId,
     _node: IpcNode,
@@ -41,15 +51,7 @@ pub struct PlantLink {
     state: ipc::Pub<StateSample>,
     command: ipc::Sub<Command>,
     wake: ipc::WakeNotifier,
-    // Factories keep the services alive for the run.
-    _factories: (
-        ipc::PubSubFactory<Hello>,
-        ipc::PubSubFactory<Welcome>,
-        ipc::PubSubFactory<ControllerSetup>,
-        ipc::PubSubFactory<StateSample>,
-        ipc::PubSubFactory<Command>,
-        ipc::EventFactory,
-    ),
+    _factories: Factories,
 }
 
 fn transfer(channel: &'static str) -> impl Fn(String) -> LinkError {
