@@ -510,7 +510,7 @@ mod tests {
 
     /// A single magnet of mass M0/K under the printed sign convention (h_z = h_z0 + u), force
     /// κ0 γ² (Eq. 7 without the small lateral factor), circuit Eq. 30 integrated finely (RK4),
-    /// the discrete PI in the loop at 5 ms with zero-order hold, started 1 mm off the nominal gap.
+    /// the discrete PI in the loop at 1 ms with zero-order hold, started 1 mm off the nominal gap.
     /// It must come to rest near h_z0. Not exactly at it: the PI regulates γ, not the gap, so the
     /// loop has a neutral gap-offset mode (see `stability::sampled_vertical_loop_poles`); in
     /// continuous time momentum ties the final gap to h_z0, the sampled integral leaves µm.

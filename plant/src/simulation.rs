@@ -109,8 +109,13 @@ impl Simulation {
             t: 0.0,
             car: CarState::default(),
             magnets: vec![nominal; k],
-            // The LQR's static offset (Eq. 28) balances the nominal guidance forces.
-            lateral_force_n: -v.psi0() * v.gap_y0_m,
+            // The LQR's static offset (Eq. 28) balances the nominal guidance forces; vehicles
+            // without magnets have no control loads.
+            lateral_force_n: if k > 0 && model.kind() != VehicleKind::MovingForce {
+                -v.psi0() * v.gap_y0_m
+            } else {
+                0.0
+            },
             yaw_moment_nm: 0.0,
             last: StepReport::default(),
             trial: vec![nominal; k],

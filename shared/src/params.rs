@@ -11,7 +11,11 @@ use serde::{Deserialize, Serialize};
 pub const GRAVITY_M_PER_S2: f64 = 9.8;
 
 /// Largest number of magnets a car may carry: the capacity of the fixed-size messages.
+#[cfg(not(feature = "alt-layout"))]
 pub const MAX_MAGNETS: usize = 32;
+/// Another layout, for the test that a mismatched controller is refused.
+#[cfg(feature = "alt-layout")]
+pub const MAX_MAGNETS: usize = 33;
 
 /// A series of identical simply supported spans (Table 1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

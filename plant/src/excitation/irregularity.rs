@@ -47,7 +47,9 @@
 //!   shortest wavelength) by one complex inverse FFT of N points: c_k = A_k e^{iφ_k} on the band
 //!   bins, zero elsewhere; r_j = Re(Σ_k c_k e^{2πi kj/N}) (rustfft's unnormalised inverse), which
 //!   is the sum above at x_j = x_start + j dx exactly, with no extra scale factor.
-//! * N is the smallest power of two with N dx ≥ max(2 (x_end − x_start), 8 × 80 m): the period
+//! * N is the smallest power of two with N dx ≥ max(2 (x_end − x_start), 8 × 80 m, 6553.6 m): the
+//!   floor makes every guideway up to 3.2 km share one profile per seed (the profile depends on N),
+//!   so a 3-span check and the 80-span crossing run over the same rail; the period
 //!   P = N dx is at least twice the guideway, so the profile does not repeat along it, and ΔΩ is
 //!   at most 1/8 of the band's lowest frequency. For [−20 m, 1700 m]: N = 2¹⁸ = 262 144,
 //!   P = 6553.6 m, ΔΩ = 9.59e-4 rad/m, 13 026 band bins; generation takes 10–25 ms on a shared
@@ -81,6 +83,8 @@ use crate::rng::SplitMix64;
 
 /// Spacing of the precomputed profile grid (m).
 pub const GRID_DX_M: f64 = 0.025;
+/// Shortest FFT period (m): 2¹⁸ grid points. See the module doc.
+const MIN_PERIOD_M: f64 = 262_144.0 * GRID_DX_M;
 /// Fewest grid points per shortest wavelength accepted by [`IrregularityParams::validate`].
 const MIN_POINTS_PER_WAVELENGTH: f64 = 10.0;
 /// The FFT period is at least this many times the profile length ...
@@ -250,7 +254,8 @@ struct SpectralPlan {
 impl SpectralPlan {
     fn new(params: &IrregularityParams, length_m: f64) -> Result<Self, IrregularityError> {
         let period_min = (PERIOD_OVER_LENGTH * length_m)
-            .max(PERIOD_OVER_LONGEST_WAVELENGTH * params.wavelength_max_m);
+            .max(PERIOD_OVER_LONGEST_WAVELENGTH * params.wavelength_max_m)
+            .max(MIN_PERIOD_M);
         let points_min = (period_min / GRID_DX_M).ceil();
         if points_min > MAX_FFT_LEN as f64 {
             return Err(IrregularityError::TooLong {

@@ -169,8 +169,16 @@ fn attach(
         detail: detail.to_string(),
     };
     let admitted = loop {
-        if let Some(a) = link.poll_hello()? {
-            break a;
+        match link.poll_hello() {
+            Ok(Some(a)) => break a,
+            Ok(None) => {}
+            Err(e) => {
+                // Let a refused controller read its answer and say why before it is stopped.
+                if let Some(c) = child.as_mut() {
+                    c.stop(Duration::from_secs(1));
+                }
+                return Err(e.into());
+            }
         }
         check_child(&mut child)?;
         if monotonic_ns() > deadline || rt::stop_requested() {

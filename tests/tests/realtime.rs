@@ -1,0 +1,182 @@
+//! The main job end to end: real plant and controller processes over real iceoryx2 shared
+//! memory.
+
+use maglev_tests::*;
+use std::time::Duration;
+
+const LIMIT: Duration = Duration::from_secs(120);
+
+fn short_run(out: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let mut cmd = plant();
+    cmd.args(["run", "--spans", "3", "--quiet", "--out"])
+        .arg(out)
+        .args(extra);
+    run_with_watchdog(cmd, LIMIT)
+}
+
+#[test]
+fn a_short_realtime_run_completes_with_a_sane_report() {
+    let _serial = serial();
+    for (period_us, duration) in [("1000", "2"), ("100", "0.5")] {
+        let out = scratch(&format!("rt-{period_us}"));
+        let o = short_run(&out, &["--period-us", period_us, "--duration", duration]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let r = read_json(&out.join("report.json"));
+        let l = &r["loop"];
+        let period_ns = period_us.parse::<u64>().unwrap() * 1000;
+        let cycles = (duration.parse::<f64>().unwrap() * 1e9 / period_ns as f64).round() as u64;
+        assert_eq!(l["period_ns"], period_ns);
+        assert_eq!(l["cycles"], cycles);
+        for key in ["deadline_misses", "late_wakeups", "late_replies"] {
+            assert!(l[key].is_u64(), "loop.{key} missing");
+        }
+        // A shared VM stalls now and then: the loop must still answer nearly every period.
+        let misses = l["deadline_misses"].as_u64().unwrap();
+        assert!(misses * 20 < cycles, "{misses} misses in {cycles} periods");
+        let rt = &l["round_trip_ns"];
+        for key in ["p50", "p90", "p99", "p999", "max", "mean"] {
+            assert!(rt.get(key).is_some(), "round_trip_ns.{key} missing");
+        }
+        let p50 = rt["p50"].as_u64().unwrap();
+        assert!(p50 > 0 && p50 < period_ns, "round trip p50 {p50} ns");
+        assert!(l["wakeup_late_ns"]["p50"].is_u64());
+        // The split adds up to about the round trip (same clock in both processes).
+        let split: u64 = [
+            "plant_to_controller_ns",
+            "controller_compute_ns",
+            "controller_to_plant_ns",
+        ]
+        .iter()
+        .map(|k| l[*k]["p50"].as_u64().unwrap())
+        .sum();
+        assert!(
+            split > 0 && split < 4 * p50 + 10_000,
+            "split {split} vs p50 {p50}"
+        );
+        let p = &r["processes"];
+        let (plant_pid, ctl_pid) = (
+            p["plant_pid"].as_u64().unwrap() as u32,
+            p["controller_pid"].as_u64().unwrap() as u32,
+        );
+        assert_ne!(plant_pid, ctl_pid);
+        assert_eq!(p["plant_core"], 0);
+        assert_eq!(p["controller_core"], 1);
+        assert!(!process_alive(ctl_pid), "the controller outlived the plant");
+        assert_eq!(r["faults"], serde_json::json!([]));
+        for key in ["a_v_max", "a_l_max", "gap_z_min", "gap_z_max", "contact"] {
+            assert!(r["vehicle"].get(key).is_some(), "vehicle.{key} missing");
+        }
+        assert_eq!(r["vehicle"]["contact"], false);
+        assert!(out.join("summary.json").exists() && out.join("timeseries.csv").exists());
+        // The interval log is HdrHistogram's format, readable by its tools.
+        let log = std::fs::read(out.join("latency.hlog")).unwrap();
+        let intervals = hdrhistogram::serialization::interval_log::IntervalLogIterator::new(&log)
+            .filter(|e| {
+                matches!(
+                    e,
+                    Ok(hdrhistogram::serialization::interval_log::LogEntry::Interval(_))
+                )
+            })
+            .count();
+        assert!(intervals >= 5, "{intervals} histograms in latency.hlog");
+    }
+}
+
+#[test]
+fn lockstep_equals_simulate_bit_for_bit() {
+    let _serial = serial();
+    let out = scratch("lockstep");
+    let sim = scratch("lockstep-sim");
+    let args = [
+        "--spans",
+        "6",
+        "--vehicle",
+        "mg1",
+        "--seed",
+        "7",
+        "--record-spans",
+        "1,6",
+    ];
+    let mut cmd = plant();
+    cmd.arg("run")
+        .args(args)
+        .args(["--pace", "lockstep", "--quiet", "--out"])
+        .arg(&out);
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut cmd = plant();
+    cmd.arg("simulate")
+        .args(args)
+        .args(["--quiet", "--out"])
+        .arg(&sim);
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["timeseries.csv", "summary.json"] {
+        let (a, b) = (
+            std::fs::read(out.join(f)).unwrap(),
+            std::fs::read(sim.join(f)).unwrap(),
+        );
+        assert!(a.len() > 1000, "{f} is nearly empty");
+        assert!(a == b, "{f} of the lockstep run differs from simulate");
+    }
+    let r = read_json(&out.join("report.json"));
+    assert_eq!(r["loop"]["pace"], "lockstep");
+    assert_eq!(r["loop"]["deadline_misses"], 0);
+}
+
+#[test]
+fn a_controller_built_against_another_layout_is_refused() {
+    let _serial = serial();
+    let alt = alt_layout_controller();
+    let out = scratch("alt-layout");
+    let mut cmd = plant();
+    cmd.args(["run", "--spans", "2", "--duration", "1", "--quiet", "--out"])
+        .arg(&out)
+        .arg("--controller-bin")
+        .arg(alt);
+    let o = run_with_watchdog(cmd, LIMIT);
+    let err = stderr(&o);
+    assert!(!o.status.success(), "a mismatched controller was accepted");
+    assert!(err.contains("layout"), "{err}");
+    // Both sides say so: the plant names both hashes, the controller says it was refused.
+    assert!(err.contains("refused a controller"), "{err}");
+    assert!(
+        err.contains("maglev-controller: refused by the plant"),
+        "{err}"
+    );
+    assert!(!out.join("report.json").exists());
+}
+
+#[test]
+fn two_runs_at_once_do_not_interfere() {
+    let _serial = serial();
+    // Two lockstep runs with different scenarios at the same time; each must equal its own
+    // offline result (cross-talk would mix their commands).
+    let mut runs = Vec::new();
+    for seed in ["11", "12"] {
+        let out = scratch(&format!("twin-{seed}"));
+        let mut cmd = plant();
+        cmd.args([
+            "run", "--spans", "3", "--seed", seed, "--pace", "lockstep", "--no-pin", "--quiet",
+        ])
+        .args(["--run-id", &run_id(&format!("twin{seed}")), "--out"])
+        .arg(&out);
+        runs.push((seed, out, start(cmd)));
+    }
+    for (seed, out, child) in runs {
+        let (status, err) = finish(child, LIMIT);
+        assert!(status.success(), "run {seed}: {err}");
+        let sim = scratch(&format!("twin-sim-{seed}"));
+        let mut cmd = plant();
+        cmd.args([
+            "simulate", "--spans", "3", "--seed", seed, "--quiet", "--out",
+        ])
+        .arg(&sim);
+        assert!(run_with_watchdog(cmd, LIMIT).status.success());
+        assert!(
+            std::fs::read(out.join("timeseries.csv")).unwrap()
+                == std::fs::read(sim.join("timeseries.csv")).unwrap(),
+            "run {seed} was disturbed by the other"
+        );
+    }
+}

@@ -1,0 +1,179 @@
+//! Start-up failures: a controller that never starts or exits at once, a run id in use, stale
+//! shared memory from a killed run. Each gives a clear message and a clean exit, or a clean start.
+
+use maglev_tests::*;
+use std::os::unix::fs::PermissionsExt;
+use std::time::{Duration, Instant};
+
+const LIMIT: Duration = Duration::from_secs(60);
+
+fn script(dir: &std::path::Path, name: &str, body: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, format!("#!/bin/sh\n{body}\n")).unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    p
+}
+
+#[test]
+fn a_controller_that_never_attaches_times_out_cleanly_and_is_not_orphaned() {
+    let _serial = serial();
+    let dir = scratch("never");
+    let bin = script(&dir, "silent-controller-never", "exec sleep 300");
+    let mut cmd = plant();
+    cmd.args([
+        "run",
+        "--spans",
+        "2",
+        "--duration",
+        "1",
+        "--quiet",
+        "--connect-timeout-s",
+        "1",
+    ])
+    .arg("--out")
+    .arg(dir.join("out"))
+    .arg("--controller-bin")
+    .arg(&bin);
+    let started = Instant::now();
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("no controller attached"), "{err}");
+    assert!(started.elapsed() < Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(200));
+    assert!(processes_with("sleep 300").iter().all(|&p| {
+        // Only ours would be a child of that script; it must be gone.
+        !std::fs::read_to_string(format!("/proc/{p}/status"))
+            .unwrap_or_default()
+            .contains("silent-controller")
+    }));
+    assert!(
+        processes_with("silent-controller-never").is_empty(),
+        "orphan controller left"
+    );
+    assert!(!dir.join("out/report.json").exists());
+}
+
+#[test]
+fn a_controller_that_exits_at_once_is_reported() {
+    let _serial = serial();
+    let dir = scratch("exits");
+    let bin = script(
+        &dir,
+        "failing-controller",
+        "echo 'cannot start' >&2; exit 7",
+    );
+    let mut cmd = plant();
+    cmd.args(["run", "--spans", "2", "--duration", "1", "--quiet"])
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--controller-bin")
+        .arg(&bin);
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("exited during start-up") && err.contains('7'),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_run_id_in_use_is_refused_and_ctrl_c_still_writes_the_report() {
+    let _serial = serial();
+    let dir = scratch("inuse");
+    let id = run_id("inuse");
+    let mut first = plant();
+    first
+        .args(["run", "--spans", "4", "--quiet", "--run-id", &id, "--out"])
+        .arg(dir.join("first"));
+    let first = start(first);
+    // Wait until the first run is under way.
+    let started = Instant::now();
+    while !dir.join("first/timeseries.csv.partial").exists() {
+        assert!(started.elapsed() < LIMIT, "the first run never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let mut second = plant();
+    second
+        .args([
+            "run",
+            "--spans",
+            "2",
+            "--duration",
+            "1",
+            "--quiet",
+            "--run-id",
+            &id,
+            "--out",
+        ])
+        .arg(dir.join("second"));
+    let o = run_with_watchdog(second, LIMIT);
+    assert!(
+        !o.status.success(),
+        "a second run with the same id was accepted"
+    );
+    let err = stderr(&o);
+    assert!(err.contains("already in use"), "{err}");
+    // Ctrl-C on the first: both processes end, and the report of what ran is written.
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(first.id() as libc::pid_t, libc::SIGINT) };
+    let (status, err) = finish(first, LIMIT);
+    assert!(status.success(), "{err}");
+    let r = read_json(&dir.join("first/report.json"));
+    assert_eq!(r["ended"], "interrupted");
+    assert!(r["loop"]["cycles"].as_u64().unwrap() > 100);
+    let ctl = r["processes"]["controller_pid"].as_u64().unwrap() as u32;
+    assert!(
+        !process_alive(ctl),
+        "the controller outlived an interrupted plant"
+    );
+}
+
+#[test]
+fn a_run_after_a_killed_run_starts_cleanly() {
+    let _serial = serial();
+    let dir = scratch("stale");
+    let id = run_id("stale");
+    let mut victim = plant();
+    victim
+        .args(["run", "--spans", "4", "--quiet", "--run-id", &id, "--out"])
+        .arg(dir.join("killed"));
+    let victim = start(victim);
+    let started = Instant::now();
+    while !dir.join("killed/timeseries.csv.partial").exists() {
+        assert!(started.elapsed() < LIMIT, "the run never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(victim.id() as libc::pid_t, libc::SIGKILL) };
+    let _ = finish(victim, LIMIT);
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        processes_with(&format!("--run-id {id}")).is_empty() && processes_with(&id).is_empty(),
+        "the controller of a killed plant is still running"
+    );
+    // Same run id again: its stale shared memory must not block the new run.
+    let mut again = plant();
+    again
+        .args([
+            "run",
+            "--spans",
+            "2",
+            "--duration",
+            "1",
+            "--quiet",
+            "--run-id",
+            &id,
+            "--out",
+        ])
+        .arg(dir.join("again"));
+    let o = run_with_watchdog(again, LIMIT);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        read_json(&dir.join("again/report.json"))["ended"],
+        "completed"
+    );
+}
