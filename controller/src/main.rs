@@ -9,8 +9,12 @@ use maglev_shared::clock::monotonic_ns;
 use maglev_shared::contract::{
     Channel, Hello, RunId, Welcome, HANDSHAKE_MAGIC, HELLO, LAYOUT_HASH, READY, SHUTDOWN_SEQ,
 };
+use maglev_shared::faults::{
+    FaultDirective, DIRECTIVE_CORRUPT, DIRECTIVE_DELAY, DIRECTIVE_DROP, DIRECTIVE_STALL,
+};
 use maglev_shared::ipc::{self, IpcNode};
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
+use maglev_shared::rng::SplitMix64;
 use maglev_shared::rt::{self, RtOutcome};
 use std::process::ExitCode;
 use std::time::Duration;
@@ -150,6 +154,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
         &run,
         Channel::Command,
     )?;
+    let control_sub = ipc::subscriber(
+        &ipc::open_pubsub::<FaultDirective>(&node, &run, Channel::Control)?,
+        &run,
+        Channel::Control,
+    )?;
     let wake = match cli.wait {
         Wait::Event => Some(
             ipc::open_wake(&node, &run)?
@@ -171,14 +180,18 @@ fn run(cli: Cli) -> Result<ExitCode> {
     };
     let mut law = ControlLaw::new(&setup).context("the plant's setup")?;
     let mut cmd = Command::default();
+    let mut faults = Faults::default();
     serve(
-        &node,
         &run,
         &cli,
-        &state_sub,
-        &cmd_pub,
-        wake.as_ref(),
+        Ports {
+            state: &state_sub,
+            command: &cmd_pub,
+            control: &control_sub,
+            wake: wake.as_ref(),
+        },
         &mut law,
+        &mut faults,
         &mut cmd,
     )?;
     Ok(ExitCode::SUCCESS)
@@ -202,36 +215,126 @@ fn retry_open<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     }
 }
 
-/// The loop: each sample in, one command out.
-#[allow(clippy::too_many_arguments)]
+/// The faults the plant asked this controller to carry out (by sample number).
+#[derive(Default)]
+struct Faults {
+    directives: Vec<FaultDirective>,
+    /// Stall directives already carried out (a stall happens once).
+    stalled: Vec<u32>,
+}
+
+/// What the directives say about one sample.
+#[derive(Default)]
+struct Misbehaviour {
+    stall_ns: u64,
+    delay_ns: u64,
+    drop: bool,
+    corrupt: bool,
+}
+
+/// A draw for (directive, sample) that does not depend on which samples this process saw.
+fn draw(d: &FaultDirective, seq: u64) -> f64 {
+    SplitMix64::new(
+        d.seed ^ (d.id as u64).rotate_left(32) ^ seq.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+    )
+    .next_f64()
+}
+
+impl Faults {
+    fn poll(&mut self, control: &ipc::Sub<FaultDirective>) -> Result<()> {
+        while let Some(d) = control.receive().context("control channel")? {
+            if !self.directives.iter().any(|x| x.id == d.id) {
+                self.directives.push(*d);
+            }
+        }
+        Ok(())
+    }
+
+    fn for_sample(&mut self, seq: u64) -> Misbehaviour {
+        let mut m = Misbehaviour::default();
+        for d in self.directives.iter().filter(|d| d.covers(seq)) {
+            match d.kind {
+                DIRECTIVE_STALL if !self.stalled.contains(&d.id) => {
+                    self.stalled.push(d.id);
+                    m.stall_ns = m.stall_ns.max(d.stall_ns);
+                }
+                DIRECTIVE_DELAY => {
+                    let span = d.delay_max_ns - d.delay_min_ns;
+                    m.delay_ns = d.delay_min_ns + (draw(d, seq) * span as f64) as u64;
+                }
+                DIRECTIVE_DROP => m.drop |= draw(d, seq) < d.probability,
+                DIRECTIVE_CORRUPT => m.corrupt = true,
+                _ => {}
+            }
+        }
+        m
+    }
+}
+
+struct Ports<'a> {
+    state: &'a ipc::Sub<StateSample>,
+    command: &'a ipc::Pub<Command>,
+    control: &'a ipc::Sub<FaultDirective>,
+    wake: Option<&'a ipc::WakeListener>,
+}
+
+/// Waits `ns` from `from_ns`: sleeps the long part, spins the last 200 µs.
+fn wait_from(from_ns: u64, ns: u64) {
+    let until = from_ns + ns;
+    if ns > 300_000 {
+        std::thread::sleep(Duration::from_nanos(
+            until.saturating_sub(monotonic_ns() + 200_000),
+        ));
+    }
+    maglev_shared::clock::spin_until_ns(until);
+}
+
+/// The loop: each sample in, one command out (unless a fault directive says otherwise).
 fn serve(
-    node: &IpcNode,
     run: &RunId,
     cli: &Cli,
-    state_sub: &ipc::Sub<StateSample>,
-    cmd_pub: &ipc::Pub<Command>,
-    wake: Option<&ipc::WakeListener>,
+    ports: Ports,
     law: &mut ControlLaw,
+    faults: &mut Faults,
     cmd: &mut Command,
 ) -> Result<()> {
-    let _ = node;
     let silence_ns = (cli.silence_s * 1e9) as u64;
     let mut last_seen = monotonic_ns();
+    faults.poll(ports.control)?;
     while !rt::stop_requested() {
-        match state_sub.receive().context("state channel")? {
+        match ports.state.receive().context("state channel")? {
             Some(sample) => {
                 let received = monotonic_ns();
                 if sample.seq == SHUTDOWN_SEQ {
                     return Ok(());
                 }
+                last_seen = received;
+                let m = faults.for_sample(sample.seq);
+                if m.stall_ns > 0 {
+                    // A stall: stop answering (and reading) for the whole duration.
+                    drop(sample);
+                    wait_from(received, m.stall_ns);
+                    last_seen = monotonic_ns();
+                    continue;
+                }
                 law.update(&sample, cmd);
+                if m.corrupt {
+                    let bad = if sample.seq % 2 == 0 { f64::NAN } else { 1.0e6 };
+                    cmd.voltage_v[..cmd.magnets as usize].fill(bad);
+                }
+                drop(sample);
+                if m.drop {
+                    continue;
+                }
+                if m.delay_ns > 0 {
+                    wait_from(received, m.delay_ns);
+                }
                 cmd.received_ns = received;
                 cmd.sent_ns = monotonic_ns();
-                ipc::send(cmd_pub, *cmd).map_err(anyhow::Error::msg)?;
-                last_seen = received;
+                ipc::send(ports.command, *cmd).map_err(anyhow::Error::msg)?;
             }
             None => {
-                match wake {
+                match ports.wake {
                     Some(l) => {
                         let _ = l.timed_wait(|_| {}, Duration::from_millis(50));
                     }
@@ -245,6 +348,7 @@ fn serve(
                         eprintln!("maglev-controller: the plant of run {run} is gone; exiting");
                         return Ok(());
                     }
+                    faults.poll(ports.control)?;
                     last_seen = now;
                 }
             }

@@ -301,6 +301,22 @@ pub struct RunArgs {
     /// Lockstep: how long one command may take before the controller counts as lost (s).
     #[arg(long, default_value_t = 10.0)]
     pub lockstep_timeout_s: f64,
+    /// Inject a fault (repeatable; added to the scenario's `faults`): kill@T, restart@T,
+    /// stall@T:D, delay@T1-T2:X or delay@T1-T2:X-Y (seeded random), drop@T1-T2:P, corrupt@T1-T2.
+    /// T in s of simulated time; D, X, Y with a unit (1500us, 2ms, 0.5s).
+    #[arg(long = "fault", value_name = "SPEC")]
+    pub faults: Vec<String>,
+    /// Consecutive misses after which a living controller counts as stalled.
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    pub lost_after: u64,
+    /// What the plant does when the controller stops answering: hold the last command for
+    /// --hold-ms, then the plant-side backup law (hold-then-backup) or zero voltage
+    /// (hold-then-zero); or zero voltage at once on detection (zero, a power loss).
+    #[arg(long, value_enum, default_value_t = OnLossArg::HoldThenBackup)]
+    pub on_loss: OnLossArg,
+    /// How long the last command is held before the degraded mode takes over (ms).
+    #[arg(long, value_name = "MS", default_value_t = 20.0)]
+    pub hold_ms: f64,
     /// Write every N-th period to timeseries.csv.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub timeseries_every: u64,
@@ -310,6 +326,13 @@ pub struct RunArgs {
     /// No status line.
     #[arg(long)]
     pub quiet: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnLossArg {
+    HoldThenBackup,
+    HoldThenZero,
+    Zero,
 }
 
 #[derive(Debug, Args)]

@@ -1,9 +1,9 @@
 //! `maglev-plant run`: flags → a [`RunConfig`], the loop, and its outputs.
 
-use crate::cli::{ControllerArg, ControllerWaitArg, PaceArg, RunArgs, WaitingArg};
+use crate::cli::{ControllerArg, ControllerWaitArg, OnLossArg, PaceArg, RunArgs, WaitingArg};
 use crate::model::Model;
 use crate::output::RunDir;
-use crate::rig::realtime::{self, ControllerSource, Pace, RunConfig};
+use crate::rig::realtime::{self, ControllerSource, OnLoss, Pace, RunConfig};
 use crate::rig::supervisor::ControllerSpec;
 use anyhow::{bail, Context, Result};
 use maglev_shared::clock::Waiting;
@@ -27,6 +27,19 @@ pub fn run(args: RunArgs) -> Result<()> {
             );
         }
         scenario.dt_s = dt;
+    }
+    scenario.faults.extend(args.faults.iter().cloned());
+    scenario.validate()?;
+    let faults = scenario
+        .faults
+        .iter()
+        .map(|f| f.parse::<maglev_shared::faults::Fault>())
+        .collect::<Result<Vec<_>, _>>()?;
+    if !(args.hold_ms.is_finite() && args.hold_ms >= 0.0) {
+        bail!("--hold-ms {} must be zero or positive", args.hold_ms);
+    }
+    if args.lost_after == 0 {
+        bail!("--lost-after must be at least 1");
     }
     let period_ns = (scenario.dt_s * 1e9).round() as u64;
     if period_ns == 0 {
@@ -115,6 +128,15 @@ pub fn run(args: RunArgs) -> Result<()> {
         lockstep_timeout: Duration::from_secs_f64(args.lockstep_timeout_s),
         status: !args.quiet,
         latency_log: Some(dir.path("latency.hlog")),
+        faults,
+        fault_seed: scenario.seed,
+        lost_after: args.lost_after,
+        on_loss: match args.on_loss {
+            OnLossArg::HoldThenBackup => OnLoss::HoldThenBackup,
+            OnLossArg::HoldThenZero => OnLoss::HoldThenZero,
+            OnLossArg::Zero => OnLoss::Zero,
+        },
+        hold_ns: (args.hold_ms * 1e6) as u64,
     };
     if !args.quiet {
         eprintln!(
@@ -140,9 +162,13 @@ pub fn run(args: RunArgs) -> Result<()> {
         dir.finish_timeseries(w)?;
     }
     dir.write_summary(&outcome.summary)?;
+    let plots = crate::fault_plots::write(&args.out, &outcome.report.faults)?;
     dir.write_json("report.json", &outcome.report)?;
     if !args.quiet {
         eprint!("{}", table(&outcome.report));
+        for p in plots {
+            eprintln!("  plot: {}", p.display());
+        }
     }
     Ok(())
 }
@@ -193,6 +219,28 @@ pub fn table(r: &RunReport) -> String {
     s += &row("  controller → plant", &l.controller_to_plant_ns);
     s += &row("plant wake-up lateness", &l.wakeup_late_ns);
     s += &row("plant step + observe", &l.plant_step_ns);
+    if !r.faults.is_empty() {
+        s += &format!(
+            "  faults ({} restarts; held {} periods, backup law {}, zero voltage {}):\n",
+            l.controller_restarts, l.held_periods, l.backup_periods, l.zero_periods
+        );
+        let t = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.3} s"));
+        for f in &r.faults {
+            s += &format!(
+                "    {:<22} {:<20} injected {:>9} detected {:>9} ({}) recovered {:>9}  events {:>5}  min gap {:6.2} mm{}\n",
+                f.injected.as_deref().unwrap_or("(not injected)"),
+                f.kind,
+                t(f.injected_at_s),
+                t(f.detected_at_s),
+                f.detection_latency_ns
+                    .map_or("—".to_string(), |ns| format!("{:.2} ms", ns as f64 / 1e6)),
+                t(f.recovered_at_s),
+                f.events,
+                f.min_gap_z * 1e3,
+                if f.contact { ", CONTACT" } else { "" }
+            );
+        }
+    }
     s += &format!(
         "  car: a_v,max {:.4} m/s², a_l,max {:.4} m/s², gap_z {:.2}–{:.2} mm{}\n",
         v.a_v_max,

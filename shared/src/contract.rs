@@ -13,6 +13,7 @@
 //!    [`StateSample`](crate::messages::StateSample) per period, each answered by one
 //!    [`Command`](crate::messages::Command).
 
+use crate::faults::FaultDirective;
 use crate::messages::{Command, ControllerSetup, MagnetSample, StateSample};
 use crate::params::MAX_MAGNETS;
 use iceoryx2::prelude::ZeroCopySend;
@@ -90,6 +91,17 @@ pub const LAYOUT_HASH: u64 = fnv1a(&layout_words!(
         gap_y0_m,
         offset_m
     },
+    FaultDirective {
+        id,
+        kind,
+        from_seq,
+        until_seq,
+        stall_ns,
+        delay_min_ns,
+        delay_max_ns,
+        probability,
+        seed
+    },
 ));
 
 pub const fn layout_hash() -> u64 {
@@ -158,6 +170,8 @@ pub enum Channel {
     Command,
     /// Event, plant → controller: "a state sample is waiting" (for `--wait event`).
     Wake,
+    /// [`FaultDirective`], plant → controller: faults the controller carries out itself.
+    Control,
 }
 
 impl Channel {
@@ -169,6 +183,7 @@ impl Channel {
             Self::State => "state",
             Self::Command => "command",
             Self::Wake => "wake",
+            Self::Control => "control",
         }
     }
 }

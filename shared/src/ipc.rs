@@ -57,6 +57,8 @@ pub fn qos(channel: Channel) -> Qos {
         // The setup is published once per attach; a history of one lets a late opener read it.
         Channel::Setup => (1, 1),
         Channel::Wake => (0, 1),
+        // The whole schedule is sent at once after the setup.
+        Channel::Control => (0, 64),
     };
     Qos {
         history,

@@ -7,6 +7,8 @@
 //! - [`ipc`]: the iceoryx2 node and each channel's service, shared by both sides;
 //! - [`clock`]: the deadline clock and absolute-schedule waiting;
 //! - [`latency`]: loop latency histograms and their interval log;
+//! - [`faults`]: the fault schedule and the directives the controller carries out;
+//! - [`rng`]: the one seeded PRNG (SplitMix64), identical on every platform;
 //! - [`rt`]: core pinning and real-time scheduling requests;
 //! - [`report`]: what a run writes (`summary.json`, `report.json`).
 //!
@@ -14,10 +16,12 @@
 
 pub mod clock;
 pub mod contract;
+pub mod faults;
 pub mod ipc;
 pub mod latency;
 pub mod messages;
 pub mod params;
 pub mod report;
+pub mod rng;
 pub mod rt;
 pub mod scenario;

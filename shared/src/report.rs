@@ -85,6 +85,11 @@ pub struct LoopReport {
     pub overruns: u64,
     /// The plant's own step budget assumed for the default deadline.
     pub step_budget_ns: u64,
+    /// Periods in which the last command was held, the plant's backup law ruled, or the
+    /// voltage was zero (degraded operation after a loss, see `--on-loss`).
+    pub held_periods: u64,
+    pub backup_periods: u64,
+    pub zero_periods: u64,
     pub round_trip_ns: crate::latency::Percentiles,
     pub plant_to_controller_ns: crate::latency::Percentiles,
     pub controller_compute_ns: crate::latency::Percentiles,
@@ -104,14 +109,27 @@ pub struct ProcessReport {
     pub plant_rt: crate::rt::RtOutcome,
 }
 
-/// One entry of the fault timeline (`report.json` → `"faults"`).
+/// One entry of the fault timeline (`report.json` → `"faults"`): an injected fault, or trouble
+/// the plant saw without one being injected.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct FaultRecord {
+    /// What was detected: `controller_lost`, `controller_stalled`, `deadline_misses`,
+    /// `late_replies`, `dropped_replies`, `rejected_commands`, `controller_restart`, or
+    /// `undetected` if the fault left no trace.
     pub kind: String,
+    /// The schedule entry (`kill@5`), or null for trouble nobody injected.
+    pub injected: Option<String>,
+    /// Wall-clock latency of detection from injection (ns); for a restart, from the new
+    /// process's start to its first applied command.
     pub injected_at_s: Option<f64>,
     pub detected_at_s: Option<f64>,
     pub detection_latency_ns: Option<u64>,
+    /// Periods from injection to detection.
+    pub detection_periods: Option<u64>,
     pub recovered_at_s: Option<f64>,
+    /// Misses, late replies or rejections attributed to this fault.
+    pub events: u64,
+    /// Car extremes from injection until a second after recovery (or the end of the run).
     pub min_gap_z: f64,
     pub max_a_l: f64,
     pub contact: bool,
@@ -129,4 +147,13 @@ pub struct RunReport {
     /// How the run ended: `completed`, `interrupted` (Ctrl-C), `controller_lost`, ….
     pub ended: String,
     pub duration_s: f64,
+    pub memory: MemoryReport,
+}
+
+/// The plant's resident memory, sampled once a second (kB): a soak shows growth here.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct MemoryReport {
+    pub rss_start_kb: u64,
+    pub rss_max_kb: u64,
+    pub rss_end_kb: u64,
 }

@@ -150,6 +150,9 @@ pub struct Scenario {
     pub lateral_reference: LateralReference,
     /// Treat the guideway as rigid (no modal response): for checks of the car alone.
     pub rigid_guideway: bool,
+    /// Fault schedule of a real-time run (`kill@5`, `stall@2:50ms`, …; see [`crate::faults`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<String>,
 }
 
 impl Default for Scenario {
@@ -175,6 +178,7 @@ impl Default for Scenario {
             gamma0_hm: None,
             lateral_reference: LateralReference::Guideway,
             rigid_guideway: false,
+            faults: Vec::new(),
         }
     }
 }
@@ -245,6 +249,10 @@ impl Scenario {
                 }
             }
         }
+        for f in &self.faults {
+            f.parse::<crate::faults::Fault>()
+                .map_err(|e| ScenarioError::Fault(e.to_string()))?;
+        }
         if let Some(g) = self.gamma0_hm {
             if !(g.is_finite() && g > 0.0) {
                 return Err(ScenarioError::NotPositive("gamma0_hm", g));
@@ -270,6 +278,8 @@ pub enum ScenarioError {
     RecordSpan { span: usize, spans: usize },
     #[error("scenario file: {0}")]
     Parse(String),
+    #[error("{0}")]
+    Fault(String),
 }
 
 #[cfg(test)]

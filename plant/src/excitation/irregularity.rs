@@ -79,7 +79,7 @@ use rustfft::num_complex::Complex;
 use rustfft::FftPlannerScalar;
 use thiserror::Error;
 
-use crate::rng::SplitMix64;
+use maglev_shared::rng::SplitMix64;
 
 /// Spacing of the precomputed profile grid (m).
 pub const GRID_DX_M: f64 = 0.025;

@@ -6,6 +6,7 @@ use maglev_shared::contract::{
     Channel, Hello, RunId, Welcome, HANDSHAKE_MAGIC, HELLO, LAYOUT_HASH, PROTOCOL_VERSION, READY,
     SHUTDOWN_SEQ,
 };
+use maglev_shared::faults::FaultDirective;
 use maglev_shared::ipc::{self, IpcError, IpcNode};
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
 
@@ -26,10 +27,33 @@ pub enum LinkError {
     },
 }
 
-/// What the handshake learned about an admitted controller.
+/// A controller's greeting, and whether it was admitted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Admitted {
+pub struct Greeting {
     pub pid: u64,
+    pub accepted: bool,
+    pub layout_hash: u64,
+    pub protocol: u32,
+}
+
+/// What the handshake channel brought.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Handshake {
+    /// A controller asks to be admitted (and has been answered).
+    Greeting(Greeting),
+    /// An admitted controller's data ports exist.
+    Ready(u64),
+}
+
+impl Greeting {
+    /// The error that explains a refusal.
+    pub fn refusal(&self) -> LinkError {
+        LinkError::LayoutMismatch {
+            pid: self.pid,
+            theirs: self.layout_hash,
+            protocol: self.protocol,
+        }
+    }
 }
 
 /// The run's service factories: held so the services live as long as the link.
@@ -39,6 +63,7 @@ type Factories = (
     ipc::PubSubFactory<ControllerSetup>,
     ipc::PubSubFactory<StateSample>,
     ipc::PubSubFactory<Command>,
+    ipc::PubSubFactory<FaultDirective>,
     ipc::EventFactory,
 );
 
@@ -50,6 +75,7 @@ pub struct PlantLink {
     setup: ipc::Pub<ControllerSetup>,
     state: ipc::Pub<StateSample>,
     command: ipc::Sub<Command>,
+    control: ipc::Pub<FaultDirective>,
     wake: ipc::WakeNotifier,
     _factories: Factories,
 }
@@ -67,6 +93,7 @@ impl PlantLink {
         let setup_f = ipc::create_pubsub::<ControllerSetup>(&node, &run, Channel::Setup)?;
         let state_f = ipc::create_pubsub::<StateSample>(&node, &run, Channel::State)?;
         let command_f = ipc::create_pubsub::<Command>(&node, &run, Channel::Command)?;
+        let control_f = ipc::create_pubsub::<FaultDirective>(&node, &run, Channel::Control)?;
         let wake_f = ipc::create_wake(&node, &run)?;
         let wake = wake_f
             .notifier_builder()
@@ -78,22 +105,32 @@ impl PlantLink {
             setup: ipc::publisher(&setup_f, &run, Channel::Setup)?,
             state: ipc::publisher(&state_f, &run, Channel::State)?,
             command: ipc::subscriber(&command_f, &run, Channel::Command)?,
+            control: ipc::publisher(&control_f, &run, Channel::Control)?,
             wake,
-            _factories: (hello_f, welcome_f, setup_f, state_f, command_f, wake_f),
+            _factories: (
+                hello_f, welcome_f, setup_f, state_f, command_f, control_f, wake_f,
+            ),
             _node: node,
             run,
         })
     }
 
-    /// Polls for a controller's greeting. An admitted controller gets a welcome; one of another
-    /// layout is told so and reported as an error.
-    pub fn poll_hello(&self) -> Result<Option<Admitted>, LinkError> {
+    /// Polls the handshake channel, answering greetings: admitted if the layout and protocol
+    /// match, told it is refused (with this plant's layout hash) if not. Returns the first
+    /// greeting or "ready" found.
+    pub fn poll_handshake(&self) -> Result<Option<Handshake>, LinkError> {
         while let Some(h) = self
             .hello
             .receive()
             .map_err(|e| transfer("hello")(format!("{e:?}")))?
         {
-            if h.magic != HANDSHAKE_MAGIC || h.kind != HELLO {
+            if h.magic != HANDSHAKE_MAGIC {
+                continue;
+            }
+            if h.kind == READY {
+                return Ok(Some(Handshake::Ready(h.pid)));
+            }
+            if h.kind != HELLO {
                 continue;
             }
             let accepted = h.layout_hash == LAYOUT_HASH && h.protocol == PROTOCOL_VERSION;
@@ -105,34 +142,27 @@ impl PlantLink {
                 controller_pid: h.pid,
             };
             ipc::send(&self.welcome, answer).map_err(transfer("welcome"))?;
-            if !accepted {
-                return Err(LinkError::LayoutMismatch {
-                    pid: h.pid,
-                    theirs: h.layout_hash,
-                    protocol: h.protocol,
-                });
-            }
-            return Ok(Some(Admitted { pid: h.pid }));
+            return Ok(Some(Handshake::Greeting(Greeting {
+                pid: h.pid,
+                accepted,
+                layout_hash: h.layout_hash,
+                protocol: h.protocol,
+            })));
         }
         Ok(None)
     }
 
-    /// Polls for the admitted controller's "ready" (its data ports exist).
-    pub fn poll_ready(&self, pid: u64) -> Result<bool, LinkError> {
-        while let Some(h) = self
-            .hello
-            .receive()
-            .map_err(|e| transfer("hello")(format!("{e:?}")))?
-        {
-            if h.magic == HANDSHAKE_MAGIC && h.kind == READY && h.pid == pid {
-                return Ok(true);
-            }
+    /// Sends an admitted controller its setup and the fault directives it must carry out.
+    pub fn send_setup(
+        &self,
+        setup: &ControllerSetup,
+        directives: &[FaultDirective],
+    ) -> Result<(), LinkError> {
+        ipc::send(&self.setup, *setup).map_err(transfer("setup"))?;
+        for d in directives {
+            ipc::send(&self.control, *d).map_err(transfer("control"))?;
         }
-        Ok(false)
-    }
-
-    pub fn send_setup(&self, setup: &ControllerSetup) -> Result<(), LinkError> {
-        ipc::send(&self.setup, *setup).map_err(transfer("setup"))
+        Ok(())
     }
 
     /// Publishes the period's sample (zero-copy), stamping its send time, and wakes an

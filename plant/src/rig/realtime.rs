@@ -6,17 +6,20 @@
 //! late reply and discarded, never applied out of order; if the plant falls more than a whole
 //! period behind its schedule it re-anchors (counted as overruns) rather than bursting.
 
-use super::link::{LinkError, PlantLink};
-use super::supervisor::{ControllerProcess, ControllerSpec, SupervisorError};
+use super::faults::{Action, Event, FaultPlan};
+use super::link::{Handshake, LinkError, PlantLink};
+use super::supervisor::{ControllerProcess, ControllerSpec, SupervisorError, SupervisorThread};
 use crate::model::Model;
+use crate::observe::CarReading;
 use crate::observe::Observer;
 use crate::offline::controller_setup;
 use crate::simulation::Simulation;
 use maglev_shared::clock::{monotonic_ns, Schedule, Waiting};
 use maglev_shared::contract::RunId;
+use maglev_shared::faults::Fault;
 use maglev_shared::latency::{Histograms, LatencyRecorder, Metric, OnInterval, Percentiles};
 use maglev_shared::messages::{Command, StateSample};
-use maglev_shared::report::{LoopReport, ProcessReport, RunReport, Summary};
+use maglev_shared::report::{LoopReport, MemoryReport, ProcessReport, RunReport, Summary};
 use maglev_shared::rt::{self, RtOutcome};
 use std::io::Write;
 use std::path::PathBuf;
@@ -28,6 +31,18 @@ pub enum Pace {
     Realtime,
     /// Every command awaited, no sleeping: as fast as possible, bit-identical to `simulate`.
     Lockstep,
+}
+
+/// What the plant does when the controller stops answering (documented in docs/FAULTS.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OnLoss {
+    /// Hold the last command for the hold time, then run the plant-side backup law (what
+    /// onboard electronics would fall back to).
+    HoldThenBackup,
+    /// Hold the last command for the hold time, then zero voltage.
+    HoldThenZero,
+    /// Zero voltage as soon as the loss is detected (power loss).
+    Zero,
 }
 
 /// Where the controller comes from.
@@ -61,6 +76,15 @@ pub struct RunConfig {
     pub status: bool,
     /// Interval log of the latency histograms.
     pub latency_log: Option<PathBuf>,
+    /// The fault schedule.
+    pub faults: Vec<Fault>,
+    /// Seed of the controller's random fault draws.
+    pub fault_seed: u64,
+    /// Consecutive misses after which a living controller counts as stalled (lost).
+    pub lost_after: u64,
+    pub on_loss: OnLoss,
+    /// How long the last command is held before the degraded mode takes over (ns).
+    pub hold_ns: u64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -99,14 +123,23 @@ pub struct RunOutcome {
     pub summary: Summary,
     pub report: RunReport,
     pub latency: Histograms,
+    /// (fault, injected at, detected at, recovered at) for the plots.
+    pub windows: Vec<(String, f64, Option<f64>, Option<f64>)>,
 }
 
-/// Checks a command before it may touch the plant.
-fn valid(cmd: &Command, magnets: usize) -> bool {
+/// Voltages beyond this multiple of the supply limit are not a saturating request but garbage.
+const VOLTAGE_RANGE_FACTOR: f64 = 4.0;
+/// Lateral force or yaw moment beyond this are garbage (N, N·m): ten times the car's weight.
+const FORCE_RANGE_N: f64 = 2.0e6;
+
+/// Checks a command before it may touch the plant: the right magnet count, finite values within
+/// range. (Voltages within range but above the supply limit are saturated by the plant.)
+fn valid(cmd: &Command, magnets: usize, supply_limit_v: f64) -> bool {
+    let v_max = VOLTAGE_RANGE_FACTOR * supply_limit_v;
     cmd.magnets as usize == magnets
-        && cmd.lateral_force_n.is_finite()
-        && cmd.yaw_moment_nm.is_finite()
-        && cmd.voltage_v[..magnets].iter().all(|v| v.is_finite())
+        && cmd.lateral_force_n.abs() <= FORCE_RANGE_N
+        && cmd.yaw_moment_nm.abs() <= 10.0 * FORCE_RANGE_N
+        && cmd.voltage_v[..magnets].iter().all(|v| v.abs() <= v_max)
 }
 
 /// Times a few hundred steps of the same model to set the default deadline.
@@ -135,14 +168,17 @@ fn step_budget_ns(model: &Model) -> Result<u64, RigError> {
     Ok((2 * p99 + 5_000).max(10_000))
 }
 
-/// Attaches a controller: spawn (if asked), handshake, setup. Returns the child if spawned.
+/// Attaches the first controller: spawn (if asked), handshake, setup. Returns the child if
+/// spawned and the controller's pid.
 fn attach(
     link: &PlantLink,
+    supervisor: &SupervisorThread,
     cfg: &RunConfig,
-    model: &Model,
+    setup: &maglev_shared::messages::ControllerSetup,
+    directives: &[maglev_shared::faults::FaultDirective],
 ) -> Result<(Option<ControllerProcess>, u32), RigError> {
     let mut child = match &cfg.controller {
-        ControllerSource::Spawn(spec) => Some(ControllerProcess::spawn(spec)?),
+        ControllerSource::Spawn(spec) => Some(supervisor.spawn(spec)?.0),
         ControllerSource::External => {
             eprintln!(
                 "maglev-plant: waiting for a controller: maglev-controller --run-id {}",
@@ -168,33 +204,67 @@ fn attach(
         timeout_s: cfg.connect_timeout.as_secs_f64(),
         detail: detail.to_string(),
     };
-    let admitted = loop {
-        match link.poll_hello() {
-            Ok(Some(a)) => break a,
-            Ok(None) => {}
-            Err(e) => {
+    let mut admitted: Option<u64> = None;
+    loop {
+        match link.poll_handshake()? {
+            Some(Handshake::Greeting(g)) if !g.accepted => {
                 // Let a refused controller read its answer and say why before it is stopped.
                 if let Some(c) = child.as_mut() {
                     c.stop(Duration::from_secs(1));
                 }
-                return Err(e.into());
+                return Err(g.refusal().into());
+            }
+            Some(Handshake::Greeting(g)) => admitted = Some(g.pid),
+            Some(Handshake::Ready(pid)) if admitted == Some(pid) => break,
+            Some(Handshake::Ready(_)) => {}
+            None => {
+                check_child(&mut child)?;
+                if monotonic_ns() > deadline || rt::stop_requested() {
+                    return Err(timeout(if admitted.is_some() {
+                        ": it was admitted but never became ready"
+                    } else {
+                        ""
+                    }));
+                }
+                std::thread::sleep(Duration::from_micros(500));
             }
         }
-        check_child(&mut child)?;
-        if monotonic_ns() > deadline || rt::stop_requested() {
-            return Err(timeout(""));
-        }
-        std::thread::sleep(Duration::from_millis(1));
-    };
-    while !link.poll_ready(admitted.pid)? {
-        check_child(&mut child)?;
-        if monotonic_ns() > deadline || rt::stop_requested() {
-            return Err(timeout(": it was admitted but never became ready"));
-        }
-        std::thread::sleep(Duration::from_micros(200));
     }
-    link.send_setup(&controller_setup(model))?;
-    Ok((child, admitted.pid as u32))
+    let pid = admitted.expect("ready only after admission");
+    link.send_setup(setup, directives)?;
+    Ok((child, pid as u32))
+}
+
+/// Resident memory of this process (kB).
+fn rss_kb() -> u64 {
+    std::fs::read_to_string("/proc/self/statm")
+        .ok()
+        .and_then(|s| s.split_whitespace().nth(1)?.parse::<u64>().ok())
+        .map_or(0, |pages| pages * 4)
+}
+
+/// Which command rules a period.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Ruling {
+    Controller,
+    Held,
+    Backup,
+    Zero,
+}
+
+/// The controller's state as the plant sees it.
+struct ControllerState {
+    child: Option<ControllerProcess>,
+    pid: Option<u32>,
+    /// Admitted and ready; its commands are awaited.
+    attached: bool,
+    /// Its process is gone (killed, crashed).
+    lost: bool,
+    /// A greeting was admitted; waiting for its "ready".
+    attaching: Option<u64>,
+    consecutive_misses: u64,
+    /// The restart entry waiting for its new process.
+    pending_restart: Option<usize>,
 }
 
 /// Runs the scenario over IPC. The time history goes to `csv` (every `every`-th period).
@@ -205,6 +275,8 @@ pub fn run<W: Write>(
     csv: Option<W>,
     every: u64,
 ) -> Result<(RunOutcome, Option<W>), RigError> {
+    let rss_start_kb = rss_kb();
+    let supervisor = SupervisorThread::start()?;
     let mut plant_rt = RtOutcome::default();
     if let Some(core) = cfg.plant_core {
         rt::pin_to_core(core, &mut plant_rt);
@@ -222,37 +294,60 @@ pub fn run<W: Write>(
             .max(cfg.period_ns / 4)
     });
     let magnets = model.vehicle.magnets;
+    let supply_limit = model.control.supply_limit_v;
+    let setup = controller_setup(&model);
+    let mut plan = FaultPlan::new(&cfg.faults, model.dt_s);
+    let directives = plan.directives(cfg.fault_seed);
     let link = PlantLink::create(run_id.clone())?;
-    let (mut child, controller_pid) = attach(&link, cfg, &model)?;
+    let (child, first_pid) = attach(&link, &supervisor, cfg, &setup, &directives)?;
+    let mut ctl = ControllerState {
+        child,
+        pid: Some(first_pid),
+        attached: true,
+        lost: false,
+        attaching: None,
+        consecutive_misses: 0,
+        pending_restart: None,
+    };
+    let controller_pid = first_pid;
 
     let mut sim = Simulation::new(model);
     let mut observer = Observer::new(&sim, csv, every)?;
     let mut sample = StateSample::default();
+    // The plant-side backup law runs in the shadow of the controller, on the same samples.
+    let mut backup = maglev_controller::ControlLaw::new(&setup)?;
+    let mut backup_cmd = Command::default();
     // Before the first answer the plant holds the nominal command (equilibrium).
     let mut held = Command::default();
-    {
-        let mut law = crate::offline::control_law(sim.model())?.expect("a controlled vehicle");
-        sim.sample(&mut sample);
-        law.update(&sample, &mut held);
-    }
-    let on_interval: Option<OnInterval<Status>> = if cfg.status {
-        Some(Box::new(|h: &Histograms, s: &Status| {
+    sim.sample(&mut sample);
+    backup.clone().update(&sample, &mut held);
+    let zero = Command {
+        magnets: magnets as u32,
+        ..Command::default()
+    };
+    let rss_max = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(rss_start_kb));
+    let rss_probe = rss_max.clone();
+    let print_status = cfg.status;
+    let on_interval: Option<OnInterval<Status>> = Some(Box::new(
+        move |h: &Histograms, s: &Status| {
+            rss_probe.fetch_max(rss_kb(), std::sync::atomic::Ordering::Relaxed);
+            if !print_status {
+                return;
+            }
             let rt = h.percentiles(Metric::RoundTrip);
             eprintln!(
-                "t = {:7.2} s  cycles {:>8}  round trip p50 {:>6.1} p99 {:>7.1} max {:>8.1} µs  misses {:>5}  late {:>4}  gap_min {:6.2} mm",
-                s.t_sim_s,
-                s.cycles,
-                rt.p50 as f64 / 1e3,
-                rt.p99 as f64 / 1e3,
-                rt.max as f64 / 1e3,
-                s.misses,
-                s.late_replies,
-                s.gap_min_m * 1e3
-            );
-        }))
-    } else {
-        None
-    };
+            "t = {:7.2} s  cycles {:>8}  round trip p50 {:>6.1} p99 {:>7.1} max {:>8.1} µs  misses {:>5}  late {:>4}  gap_min {:6.2} mm",
+            s.t_sim_s,
+            s.cycles,
+            rt.p50 as f64 / 1e3,
+            rt.p99 as f64 / 1e3,
+            rt.max as f64 / 1e3,
+            s.misses,
+            s.late_replies,
+            s.gap_min_m * 1e3
+        );
+        },
+    ));
     let start = monotonic_ns() + 1_000_000;
     let mut latency = LatencyRecorder::new(cfg.latency_log.as_deref(), on_interval, start)?;
     let mut step_cost = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 10_000_000_000, 3)
@@ -280,6 +375,7 @@ pub fn run<W: Write>(
     };
     let mut ended = "completed";
     let lockstep_timeout_ns = cfg.lockstep_timeout.as_nanos() as u64;
+    let hold_periods = cfg.hold_ns / cfg.period_ns.max(1);
 
     while !sim.finished() {
         if rt::stop_requested() {
@@ -288,6 +384,62 @@ pub fn run<W: Write>(
         }
         let period_start = schedule.current_ns();
         let seq = sim.step_index();
+        let t_s = sim.time_s();
+
+        // The supervisor's faults due now.
+        for (i, action) in plan.actions_at(seq).collect::<Vec<_>>() {
+            let now = monotonic_ns();
+            match action {
+                Action::Kill => {
+                    if let Some(c) = ctl.child.as_ref() {
+                        // SAFETY: signalling our own child by pid.
+                        unsafe { libc::kill(c.pid as libc::pid_t, libc::SIGKILL) };
+                    }
+                }
+                Action::Restart => {
+                    if let ControllerSource::Spawn(spec) = &cfg.controller {
+                        if let Some(c) = ctl.child.as_mut() {
+                            if c.exited().is_none() {
+                                // SAFETY: signalling our own child by pid.
+                                unsafe { libc::kill(c.pid as libc::pid_t, libc::SIGKILL) };
+                            }
+                        }
+                        supervisor.request_spawn(spec);
+                        ctl.pending_restart = Some(i);
+                    }
+                }
+            }
+            plan.set_injected_ns(i, now);
+        }
+        plan.mark_injections(seq, monotonic_ns());
+        if let Some(spawned) = supervisor.poll_spawned() {
+            match spawned {
+                Ok((c, started_ns)) => {
+                    if let Some(i) = ctl.pending_restart.take() {
+                        plan.set_injected_ns(i, started_ns);
+                    }
+                    // The old process (already killed) is reaped as it is dropped.
+                    ctl.child = Some(c);
+                }
+                Err(e) => eprintln!("maglev-plant: restart failed: {e}"),
+            }
+        }
+        // A (re)starting controller's handshake, never blocking the loop.
+        match link.poll_handshake()? {
+            Some(Handshake::Greeting(g)) if g.accepted => ctl.attaching = Some(g.pid),
+            Some(Handshake::Greeting(g)) => eprintln!("maglev-plant: {}", g.refusal()),
+            Some(Handshake::Ready(pid)) if ctl.attaching == Some(pid) => {
+                link.send_setup(&setup, &directives)?;
+                ctl.attaching = None;
+                ctl.attached = true;
+                ctl.lost = false;
+                if ctl.pid != Some(pid as u32) {
+                    lp.controller_restarts += 1;
+                }
+                ctl.pid = Some(pid as u32);
+            }
+            _ => {}
+        }
         if cfg.pace == Pace::Realtime {
             let woke = cfg.waiting.until(period_start);
             latency.record(Metric::WakeupLate, woke.saturating_sub(period_start));
@@ -300,12 +452,13 @@ pub fn run<W: Write>(
         };
         let late_wakeup = cfg.pace == Pace::Realtime && sent >= reply_deadline;
         lp.late_wakeups += u64::from(late_wakeup);
+        let awaiting = ctl.attached && !ctl.lost;
         let mut answered = false;
         loop {
             while let Some(c) = link.next_command()? {
                 let now = monotonic_ns();
                 if c.answers_seq == seq && !answered {
-                    if valid(&c, magnets) {
+                    if valid(&c, magnets, supply_limit) {
                         held = c;
                         answered = true;
                         latency.record(Metric::RoundTrip, now.saturating_sub(sent));
@@ -320,14 +473,17 @@ pub fn run<W: Write>(
                         latency.record(Metric::ControllerToPlant, now.saturating_sub(c.sent_ns));
                     } else {
                         lp.rejected_commands += 1;
+                        plan.event(Event::Rejected, seq, t_s, now);
                     }
                 } else if c.answers_seq < seq {
                     lp.late_replies += 1;
+                    plan.event(Event::LateReply, seq, t_s, now);
                 } else {
                     lp.rejected_commands += 1;
+                    plan.event(Event::Rejected, seq, t_s, now);
                 }
             }
-            if answered {
+            if answered || !awaiting {
                 break;
             }
             if monotonic_ns() >= reply_deadline {
@@ -338,31 +494,77 @@ pub fn run<W: Write>(
                 lp.misses_excluding_late_wakeups += u64::from(!late_wakeup);
                 break;
             }
-            if let Some(c) = child.as_mut() {
-                if c.exited().is_some() && cfg.pace == Pace::Lockstep {
-                    return Err(RigError::ControllerLost(Duration::ZERO));
-                }
-            }
             std::hint::spin_loop();
         }
+        let now = monotonic_ns();
+        if answered {
+            ctl.consecutive_misses = 0;
+            plan.event(Event::Applied, seq, t_s, now);
+        } else {
+            ctl.consecutive_misses += 1;
+            if awaiting {
+                plan.event(Event::Miss, seq, t_s, now);
+                // Is the controller's process still there? Cheap for our own child (waitpid);
+                // a hand-started one is looked up in iceoryx2's node list, now and then.
+                let gone = match ctl.child.as_mut() {
+                    Some(c) if ctl.pending_restart.is_none() => c.exited().is_some(),
+                    _ => {
+                        (ctl.consecutive_misses == 1 || ctl.consecutive_misses.is_multiple_of(100))
+                            && maglev_shared::ipc::dead_nodes(&link.run) > 0
+                    }
+                };
+                if gone {
+                    ctl.lost = true;
+                    ctl.attached = false;
+                    plan.event(Event::Lost, seq, t_s, now);
+                    supervisor.request_cleanup(&link.run);
+                } else if ctl.consecutive_misses == cfg.lost_after {
+                    plan.event(Event::Stalled, seq, t_s, now);
+                }
+            }
+        }
+        // The shadow backup law sees every sample, so it is ready when needed.
+        backup.update(&sample, &mut backup_cmd);
+        let lost = ctl.lost || !ctl.attached || ctl.consecutive_misses >= cfg.lost_after;
+        let ruling = if answered {
+            Ruling::Controller
+        } else if cfg.on_loss == OnLoss::Zero && lost {
+            Ruling::Zero
+        } else if ctl.consecutive_misses <= hold_periods {
+            Ruling::Held
+        } else if cfg.on_loss == OnLoss::HoldThenBackup {
+            Ruling::Backup
+        } else {
+            Ruling::Zero
+        };
+        let applied = match ruling {
+            Ruling::Controller | Ruling::Held => &held,
+            Ruling::Backup => &backup_cmd,
+            Ruling::Zero => &zero,
+        };
+        lp.held_periods += u64::from(ruling == Ruling::Held);
+        lp.backup_periods += u64::from(ruling == Ruling::Backup);
+        lp.zero_periods += u64::from(ruling == Ruling::Zero);
+
         let t0 = monotonic_ns();
-        sim.step(&held);
+        sim.step(applied);
         observer.observe(&sim)?;
         let t1 = monotonic_ns();
         let _ = step_cost.record(t1 - t0);
+        if let Some(r) = CarReading::of(&sim) {
+            plan.observe(seq + 1, r.gap_z_min, r.a_l, r.contact);
+            status.gap_min_m = status.gap_min_m.min(r.gap_z_min);
+        }
         lp.cycles += 1;
         status.cycles = lp.cycles;
         status.t_sim_s = sim.time_s();
         status.misses = lp.deadline_misses;
         status.late_replies = lp.late_replies;
-        if let Some(g) = sim.magnets().iter().map(|m| m.gap_z_m).reduce(f64::min) {
-            status.gap_min_m = status.gap_min_m.min(g);
-        }
         latency.tick(t1, status);
         schedule.advance(t1);
     }
     link.send_shutdown();
-    if let Some(c) = child.as_mut() {
+    if let Some(c) = ctl.child.as_mut() {
         c.stop(Duration::from_millis(500));
     }
     lp.overruns = schedule.overruns;
@@ -375,11 +577,16 @@ pub fn run<W: Write>(
     lp.plant_step_ns = Percentiles::of(&step_cost);
     let duration_s = sim.time_s();
     let (summary, csv) = observer.finish(&sim);
+    let memory = MemoryReport {
+        rss_start_kb,
+        rss_max_kb: rss_max.load(std::sync::atomic::Ordering::Relaxed),
+        rss_end_kb: rss_kb(),
+    };
     let report = RunReport {
         run_id: run_id.to_string(),
         loop_: lp,
         vehicle: summary.vehicle.clone(),
-        faults: Vec::new(),
+        faults: plan.records(),
         processes: ProcessReport {
             plant_pid: std::process::id(),
             controller_pid: Some(controller_pid),
@@ -389,14 +596,41 @@ pub fn run<W: Write>(
         },
         ended: ended.into(),
         duration_s,
+        memory,
     };
-    drop(child);
+    drop(ctl);
+    drop(supervisor);
+    // Killed controllers leave their nodes behind: clean them now, outside the loop, then the
+    // run's last files.
+    maglev_shared::ipc::clean_dead_nodes(&link.run);
+    let run = link.run.clone();
+    drop(link);
+    remove_leftovers(&run);
     Ok((
         RunOutcome {
             summary,
             report,
             latency: totals,
+            windows: plan.windows(),
         },
         csv,
     ))
+}
+
+/// Removes the run's last iceoryx2 file (a small management segment in /dev/shm that iceoryx2
+/// keeps per prefix) once no node of the run is left.
+fn remove_leftovers(run: &RunId) {
+    if maglev_shared::ipc::alive_nodes(run) > 0 {
+        return;
+    }
+    let prefix = run.prefix();
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for e in entries.flatten() {
+            let name = e.file_name();
+            let name = name.to_string_lossy();
+            if name.starts_with(&prefix) && name.ends_with("global_mgmt") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
 }

@@ -113,3 +113,83 @@ impl Drop for ControllerProcess {
         self.kill();
     }
 }
+
+enum Request {
+    Spawn(ControllerSpec),
+    /// Remove what dead nodes of the run left behind (milliseconds of work).
+    Clean(maglev_shared::contract::RunId),
+}
+
+type Spawned = Result<(ControllerProcess, u64), SupervisorError>;
+
+/// A thread that starts controllers and cleans up after dead ones, so neither fork/exec nor
+/// iceoryx2's stale-resource cleanup runs on the real-time thread. Children are started from
+/// this thread, which lives as long as the run: PR_SET_PDEATHSIG fires when the thread that
+/// forked exits.
+pub struct SupervisorThread {
+    requests: std::sync::mpsc::Sender<Request>,
+    replies: std::sync::mpsc::Receiver<Spawned>,
+    handle: Option<std::thread::JoinHandle<()>>,
+}
+
+impl SupervisorThread {
+    pub fn start() -> std::io::Result<Self> {
+        let (requests, incoming) = std::sync::mpsc::channel::<Request>();
+        let (reply, replies) = std::sync::mpsc::channel::<Spawned>();
+        let handle = std::thread::Builder::new()
+            .name("supervisor".into())
+            .spawn(move || {
+                for r in incoming {
+                    match r {
+                        Request::Spawn(spec) => {
+                            let spawned = ControllerProcess::spawn(&spec)
+                                .map(|c| (c, maglev_shared::clock::monotonic_ns()));
+                            if reply.send(spawned).is_err() {
+                                break;
+                            }
+                        }
+                        Request::Clean(run) => {
+                            maglev_shared::ipc::clean_dead_nodes(&run);
+                        }
+                    }
+                }
+            })?;
+        Ok(Self {
+            requests,
+            replies,
+            handle: Some(handle),
+        })
+    }
+
+    /// Starts a controller and waits for it to be running; returns it and its start time (ns).
+    pub fn spawn(&self, spec: &ControllerSpec) -> Spawned {
+        self.request_spawn(spec);
+        self.replies
+            .recv()
+            .expect("the supervisor thread answers every request")
+    }
+
+    /// Asks for a controller to be started; collect it with [`Self::poll_spawned`].
+    pub fn request_spawn(&self, spec: &ControllerSpec) {
+        let _ = self.requests.send(Request::Spawn(spec.clone()));
+    }
+
+    pub fn poll_spawned(&self) -> Option<Spawned> {
+        self.replies.try_recv().ok()
+    }
+
+    pub fn request_cleanup(&self, run: &maglev_shared::contract::RunId) {
+        let _ = self.requests.send(Request::Clean(run.clone()));
+    }
+}
+
+impl Drop for SupervisorThread {
+    fn drop(&mut self) {
+        // Closing the channel ends the thread.
+        let (dead, _) = std::sync::mpsc::channel();
+        self.requests = dead;
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}

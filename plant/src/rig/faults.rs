@@ -1,0 +1,368 @@
+//! The fault schedule of a run and its timeline: what was injected when, what the loop saw, when
+//! it recovered, and what the car went through meanwhile.
+
+use maglev_shared::faults::{Fault, FaultDirective};
+use maglev_shared::report::FaultRecord;
+
+/// What the loop tells the plan about a period.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Event {
+    /// No valid command by the deadline.
+    Miss,
+    /// A command for an earlier period arrived.
+    LateReply,
+    /// An invalid command arrived.
+    Rejected,
+    /// The controller's process is gone.
+    Lost,
+    /// `lost_after` consecutive misses from a living controller.
+    Stalled,
+    /// A valid command was applied on time.
+    Applied,
+}
+
+/// Point faults carried out by the plant's supervisor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Action {
+    Kill,
+    Restart,
+}
+
+#[derive(Debug, Clone)]
+struct Entry {
+    fault: Fault,
+    start_seq: u64,
+    /// First period after the fault's window (start + 1 for point faults).
+    end_seq: u64,
+    injected_ns: Option<u64>,
+    detected_seq: Option<u64>,
+    recovered_seq: Option<u64>,
+    record: FaultRecord,
+}
+
+/// Seconds of car statistics kept after recovery.
+const AFTERMATH_S: f64 = 1.0;
+
+#[derive(Debug, Clone)]
+pub struct FaultPlan {
+    entries: Vec<Entry>,
+    period_s: f64,
+    /// Trouble with no injected fault to blame (e.g. the machine stalled the loop).
+    spontaneous: Option<Entry>,
+}
+
+impl FaultPlan {
+    pub fn new(faults: &[Fault], period_s: f64) -> Self {
+        let seq = |t: f64| (t / period_s).round() as u64;
+        let entries = faults
+            .iter()
+            .map(|f| {
+                let start_seq = seq(f.start_s());
+                let end_seq = match *f {
+                    Fault::Delay { to_s, .. }
+                    | Fault::Drop { to_s, .. }
+                    | Fault::Corrupt { to_s, .. } => seq(to_s),
+                    Fault::Stall { at_s, duration_ns } => seq(at_s + duration_ns as f64 * 1e-9),
+                    Fault::Kill { .. } | Fault::Restart { .. } => start_seq + 1,
+                };
+                Entry {
+                    fault: f.clone(),
+                    start_seq,
+                    end_seq: end_seq.max(start_seq + 1),
+                    injected_ns: None,
+                    detected_seq: None,
+                    recovered_seq: None,
+                    record: new_record(Some(f.to_string())),
+                }
+            })
+            .collect();
+        Self {
+            entries,
+            period_s,
+            spontaneous: None,
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Directives for the faults the controller carries out itself.
+    pub fn directives(&self, seed: u64) -> Vec<FaultDirective> {
+        self.entries
+            .iter()
+            .enumerate()
+            .filter_map(|(i, e)| e.fault.directive(i as u32, self.period_s, seed))
+            .collect()
+    }
+
+    /// The supervisor's actions due at period `seq`.
+    pub fn actions_at(&self, seq: u64) -> impl Iterator<Item = (usize, Action)> + '_ {
+        self.entries.iter().enumerate().filter_map(move |(i, e)| {
+            (e.start_seq == seq)
+                .then_some(match e.fault {
+                    Fault::Kill { .. } => Some((i, Action::Kill)),
+                    Fault::Restart { .. } => Some((i, Action::Restart)),
+                    _ => None,
+                })
+                .flatten()
+        })
+    }
+
+    /// Marks the faults starting at `seq` as injected at wall time `now_ns`.
+    pub fn mark_injections(&mut self, seq: u64, now_ns: u64) {
+        for e in self.entries.iter_mut().filter(|e| e.start_seq == seq) {
+            e.injected_ns.get_or_insert(now_ns);
+        }
+    }
+
+    /// Sets the injection time of entry `i` (a restart counts from the new process's start).
+    pub fn set_injected_ns(&mut self, i: usize, now_ns: u64) {
+        self.entries[i].injected_ns = Some(now_ns);
+    }
+
+    /// The entry an event at `seq` belongs to: the latest-starting fault whose window (plus its
+    /// aftermath until recovery) covers it.
+    fn culprit(&mut self, seq: u64, event: Event) -> Option<&mut Entry> {
+        let mut best: Option<usize> = None;
+        for (i, e) in self.entries.iter().enumerate() {
+            if seq < e.start_seq {
+                continue;
+            }
+            // Within a fault's window everything that goes wrong is its doing; a restart
+            // only waits for its controller's first command.
+            let relevant = !matches!(e.fault, Fault::Restart { .. }) || event == Event::Applied;
+            // A restart stays open until its new controller's first command; other faults for
+            // their window, and after it until they recover.
+            let open = e.recovered_seq.is_none()
+                && (seq < e.end_seq
+                    || e.detected_seq.is_some()
+                    || matches!(e.fault, Fault::Restart { .. }));
+            if relevant && open && best.is_none_or(|b| self.entries[b].start_seq <= e.start_seq) {
+                best = Some(i);
+            }
+        }
+        best.map(|i| &mut self.entries[i])
+    }
+
+    /// Records an event of period `seq` (simulated time `t_s`, wall clock `now_ns`).
+    pub fn event(&mut self, event: Event, seq: u64, t_s: f64, now_ns: u64) {
+        let period_s = self.period_s;
+        let entry = match self.culprit(seq, event) {
+            Some(e) => e,
+            None => {
+                if event == Event::Applied {
+                    if let Some(s) = self.spontaneous.as_mut() {
+                        if s.recovered_seq.is_none() {
+                            s.recovered_seq = Some(seq);
+                            s.record.recovered_at_s = Some(t_s);
+                        }
+                    }
+                    return;
+                }
+                // Isolated misses of the machine's making are counted in the loop totals;
+                // only a lost or stalled controller nobody injected enters the timeline.
+                if !matches!(event, Event::Lost | Event::Stalled) {
+                    return;
+                }
+                let s = self.spontaneous.get_or_insert_with(|| Entry {
+                    fault: Fault::Kill { at_s: t_s },
+                    start_seq: seq,
+                    end_seq: seq + 1,
+                    injected_ns: None,
+                    detected_seq: None,
+                    recovered_seq: None,
+                    record: new_record(None),
+                });
+                if s.recovered_seq.is_some() {
+                    // A new episode: start over.
+                    *s = Entry {
+                        start_seq: seq,
+                        end_seq: seq + 1,
+                        detected_seq: None,
+                        recovered_seq: None,
+                        record: new_record(None),
+                        ..s.clone()
+                    };
+                }
+                s
+            }
+        };
+        let kind = match (&entry.fault, event) {
+            (_, Event::Lost) => Some("controller_lost"),
+            (_, Event::Stalled) => Some("controller_stalled"),
+            (Fault::Restart { .. }, Event::Applied) => Some("controller_restart"),
+            (Fault::Delay { .. }, Event::LateReply | Event::Miss) => Some("late_replies"),
+            (Fault::Drop { .. }, Event::Miss) => Some("dropped_replies"),
+            (_, Event::Rejected) => Some("rejected_commands"),
+            (_, Event::Miss | Event::LateReply) => Some("deadline_misses"),
+            (_, Event::Applied) => None,
+        };
+        match (event, kind) {
+            (Event::Applied, _) => {
+                let restart = matches!(entry.fault, Fault::Restart { .. });
+                if restart && entry.detected_seq.is_none() {
+                    // A restart is "detected" when the new controller's first command is applied.
+                    detect(entry, "controller_restart", seq, t_s, now_ns);
+                    entry.recovered_seq = Some(seq);
+                    entry.record.recovered_at_s = Some(t_s);
+                } else if entry.detected_seq.is_some()
+                    && entry.recovered_seq.is_none()
+                    && seq >= entry.end_seq.min(entry.detected_seq.unwrap_or(0) + 1)
+                    && !(matches!(
+                        entry.fault,
+                        Fault::Delay { .. } | Fault::Drop { .. } | Fault::Corrupt { .. }
+                    ) && seq < entry.end_seq)
+                {
+                    entry.recovered_seq = Some(seq);
+                    entry.record.recovered_at_s = Some(t_s);
+                }
+            }
+            (_, Some(kind)) => {
+                entry.record.events += 1;
+                // A stall or loss outranks the misses that led to it.
+                // (Delayed, dropped or corrupt replies keep their name: that controller is alive
+                // and talking, even when too many go wrong in a row.)
+                let upgrade = matches!(kind, "controller_lost" | "controller_stalled")
+                    && entry.record.kind != "controller_lost"
+                    && matches!(entry.fault, Fault::Stall { .. } | Fault::Kill { .. });
+                if entry.detected_seq.is_none() {
+                    detect(entry, kind, seq, t_s, now_ns);
+                } else if upgrade {
+                    entry.record.kind = kind.to_string();
+                }
+            }
+            (_, None) => {}
+        }
+        let _ = period_s;
+    }
+
+    /// Car statistics of period `seq` for every fault it falls in.
+    pub fn observe(&mut self, seq: u64, gap_min_m: f64, a_l: f64, contact: bool) {
+        let aftermath = (AFTERMATH_S / self.period_s) as u64;
+        for e in self.entries.iter_mut().chain(self.spontaneous.as_mut()) {
+            let until = e.recovered_seq.map_or(u64::MAX, |r| r + aftermath);
+            if seq >= e.start_seq && seq <= until {
+                e.record.min_gap_z = e.record.min_gap_z.min(gap_min_m);
+                e.record.max_a_l = e.record.max_a_l.max(a_l);
+                e.record.contact |= contact;
+            }
+        }
+    }
+
+    /// The timeline, in order of injection.
+    pub fn records(&self) -> Vec<FaultRecord> {
+        let mut out: Vec<FaultRecord> = self
+            .entries
+            .iter()
+            .map(|e| {
+                let mut r = e.record.clone();
+                r.injected_at_s = Some(e.start_seq as f64 * self.period_s);
+                if r.min_gap_z.is_infinite() {
+                    r.min_gap_z = f64::NAN;
+                }
+                r
+            })
+            .collect();
+        if let Some(s) = &self.spontaneous {
+            out.push(s.record.clone());
+        }
+        out
+    }
+
+    /// (injection time, detection time, recovery time) of each entry, for plots.
+    pub fn windows(&self) -> Vec<(String, f64, Option<f64>, Option<f64>)> {
+        self.entries
+            .iter()
+            .map(|e| {
+                (
+                    e.fault.to_string(),
+                    e.start_seq as f64 * self.period_s,
+                    e.record.detected_at_s,
+                    e.record.recovered_at_s,
+                )
+            })
+            .collect()
+    }
+}
+
+fn new_record(injected: Option<String>) -> FaultRecord {
+    FaultRecord {
+        kind: "undetected".into(),
+        injected,
+        min_gap_z: f64::INFINITY,
+        ..FaultRecord::default()
+    }
+}
+
+fn detect(e: &mut Entry, kind: &str, seq: u64, t_s: f64, now_ns: u64) {
+    e.detected_seq = Some(seq);
+    e.record.kind = kind.to_string();
+    e.record.detected_at_s = Some(t_s);
+    e.record.detection_periods = Some(seq.saturating_sub(e.start_seq));
+    e.record.detection_latency_ns = e.injected_ns.map(|i| now_ns.saturating_sub(i));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(specs: &[&str]) -> FaultPlan {
+        let faults: Vec<Fault> = specs.iter().map(|s| s.parse().unwrap()).collect();
+        FaultPlan::new(&faults, 1e-3)
+    }
+
+    #[test]
+    fn a_kill_is_detected_as_lost_and_recovered_by_the_restart() {
+        let mut p = plan(&["kill@1", "restart@1.5"]);
+        assert_eq!(
+            p.actions_at(1000).collect::<Vec<_>>(),
+            vec![(0, Action::Kill)]
+        );
+        p.mark_injections(1000, 10);
+        p.event(Event::Miss, 1000, 1.0, 1_000_010);
+        p.event(Event::Lost, 1000, 1.0, 1_000_020);
+        for s in 1001..1520 {
+            p.event(Event::Miss, s, s as f64 * 1e-3, 0);
+        }
+        p.set_injected_ns(1, 5_000);
+        p.event(Event::Applied, 1520, 1.52, 25_000);
+        let r = p.records();
+        assert_eq!(r[0].kind, "controller_lost");
+        assert_eq!(r[0].detection_periods, Some(0));
+        assert_eq!(r[0].detection_latency_ns, Some(1_000_000));
+        assert_eq!(r[1].kind, "controller_restart");
+        assert_eq!(r[1].detection_latency_ns, Some(20_000));
+        assert_eq!(r[1].recovered_at_s, Some(1.52));
+    }
+
+    #[test]
+    fn window_faults_are_attributed_and_recover_after_their_window() {
+        let mut p = plan(&["corrupt@1-2"]);
+        p.event(Event::Applied, 999, 0.999, 0);
+        p.event(Event::Rejected, 1000, 1.0, 0);
+        p.event(Event::Rejected, 1001, 1.001, 0);
+        p.event(Event::Applied, 1500, 1.5, 0);
+        p.event(Event::Applied, 2000, 2.0, 0);
+        let r = &p.records()[0];
+        assert_eq!(r.kind, "rejected_commands");
+        assert_eq!(r.events, 2);
+        assert_eq!(r.recovered_at_s, Some(2.0));
+    }
+
+    #[test]
+    fn a_loss_nobody_injected_is_reported_but_isolated_misses_are_not() {
+        let mut p = plan(&[]);
+        p.event(Event::Miss, 10, 0.01, 0);
+        p.event(Event::Applied, 11, 0.011, 0);
+        assert!(p.records().is_empty());
+        p.event(Event::Miss, 20, 0.02, 0);
+        p.event(Event::Stalled, 30, 0.03, 0);
+        p.event(Event::Applied, 40, 0.04, 0);
+        let r = p.records();
+        assert_eq!(r.len(), 1);
+        assert_eq!(r[0].injected, None);
+        assert_eq!(r[0].kind, "controller_stalled");
+        assert_eq!(r[0].recovered_at_s, Some(0.04));
+    }
+}

@@ -1,0 +1,388 @@
+//! Fault injection: the schedule a user writes (`--fault kill@5`, or `faults = [...]` in a
+//! scenario file) and the directive the plant sends the controller over the `control` channel
+//! for the faults the controller carries out itself (stall, delay, drop, corrupt).
+//!
+//! Grammar (times are seconds of simulated time; durations carry a unit: `us`, `ms` or `s`):
+//! - `kill@T` — SIGKILL the controller process at T;
+//! - `restart@T` — start a new controller process at T (killing a living one first);
+//! - `stall@T:D` — the controller stops answering for D (wall-clock) from T;
+//! - `delay@T1-T2:X` — every reply in [T1, T2) late by X; `delay@T1-T2:X-Y` — by a seeded random
+//!   delay uniform in [X, Y];
+//! - `drop@T1-T2:P` — each reply in [T1, T2) dropped with probability P (seeded);
+//! - `corrupt@T1-T2` — replies in [T1, T2) carry NaN or out-of-range voltages.
+
+use iceoryx2::prelude::ZeroCopySend;
+use std::fmt;
+use std::str::FromStr;
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Fault {
+    Kill {
+        at_s: f64,
+    },
+    Restart {
+        at_s: f64,
+    },
+    Stall {
+        at_s: f64,
+        duration_ns: u64,
+    },
+    Delay {
+        from_s: f64,
+        to_s: f64,
+        min_ns: u64,
+        max_ns: u64,
+    },
+    Drop {
+        from_s: f64,
+        to_s: f64,
+        probability: f64,
+    },
+    Corrupt {
+        from_s: f64,
+        to_s: f64,
+    },
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum FaultParseError {
+    #[error("fault '{spec}': {reason}. Expected kill@T, restart@T, stall@T:D, delay@T1-T2:X[-Y], drop@T1-T2:P or corrupt@T1-T2 (T in s of simulated time, D/X/Y with a unit: 1500us, 2ms, 0.5s)")]
+    Invalid { spec: String, reason: String },
+}
+
+fn err(spec: &str, reason: impl Into<String>) -> FaultParseError {
+    FaultParseError::Invalid {
+        spec: spec.to_string(),
+        reason: reason.into(),
+    }
+}
+
+/// A duration with its unit: `1500us`, `2ms`, `0.5s`.
+pub fn parse_duration_ns(s: &str) -> Result<u64, String> {
+    let s = s.trim();
+    let (num, scale) = if let Some(n) = s.strip_suffix("us") {
+        (n, 1e3)
+    } else if let Some(n) = s.strip_suffix("µs") {
+        (n, 1e3)
+    } else if let Some(n) = s.strip_suffix("ms") {
+        (n, 1e6)
+    } else if let Some(n) = s.strip_suffix("ns") {
+        (n, 1.0)
+    } else if let Some(n) = s.strip_suffix('s') {
+        (n, 1e9)
+    } else {
+        return Err(format!("duration '{s}' needs a unit (us, ms or s)"));
+    };
+    match num.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok((v * scale).round() as u64),
+        _ => Err(format!("'{s}' is not a duration")),
+    }
+}
+
+fn time(spec: &str, s: &str) -> Result<f64, FaultParseError> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(err(spec, format!("'{s}' is not a time in seconds"))),
+    }
+}
+
+fn window(spec: &str, s: &str) -> Result<(f64, f64), FaultParseError> {
+    let (a, b) = s
+        .split_once('-')
+        .ok_or_else(|| err(spec, format!("'{s}' is not a window T1-T2")))?;
+    let (a, b) = (time(spec, a)?, time(spec, b)?);
+    if b <= a {
+        return Err(err(spec, format!("the window {a}-{b} is empty")));
+    }
+    Ok((a, b))
+}
+
+impl FromStr for Fault {
+    type Err = FaultParseError;
+    fn from_str(spec: &str) -> Result<Self, Self::Err> {
+        let (kind, rest) = spec
+            .split_once('@')
+            .ok_or_else(|| err(spec, "missing '@'"))?;
+        let dur = |s: &str| parse_duration_ns(s).map_err(|e| err(spec, e));
+        match kind.trim() {
+            "kill" => Ok(Self::Kill {
+                at_s: time(spec, rest)?,
+            }),
+            "restart" => Ok(Self::Restart {
+                at_s: time(spec, rest)?,
+            }),
+            "stall" => {
+                let (t, d) = rest
+                    .split_once(':')
+                    .ok_or_else(|| err(spec, "stall needs a duration: stall@T:D"))?;
+                Ok(Self::Stall {
+                    at_s: time(spec, t)?,
+                    duration_ns: dur(d)?,
+                })
+            }
+            "delay" => {
+                let (w, x) = rest
+                    .split_once(':')
+                    .ok_or_else(|| err(spec, "delay needs a delay: delay@T1-T2:X"))?;
+                let (from_s, to_s) = window(spec, w)?;
+                let (min_ns, max_ns) = match x.split_once('-') {
+                    Some((lo, hi)) => (dur(lo)?, dur(hi)?),
+                    None => (dur(x)?, dur(x)?),
+                };
+                if max_ns < min_ns {
+                    return Err(err(spec, "the delay range is reversed"));
+                }
+                Ok(Self::Delay {
+                    from_s,
+                    to_s,
+                    min_ns,
+                    max_ns,
+                })
+            }
+            "drop" => {
+                let (w, p) = rest
+                    .split_once(':')
+                    .ok_or_else(|| err(spec, "drop needs a probability: drop@T1-T2:P"))?;
+                let (from_s, to_s) = window(spec, w)?;
+                let probability = match p.trim().parse::<f64>() {
+                    Ok(v) if (0.0..=1.0).contains(&v) => v,
+                    _ => return Err(err(spec, format!("probability '{p}' is not in [0, 1]"))),
+                };
+                Ok(Self::Drop {
+                    from_s,
+                    to_s,
+                    probability,
+                })
+            }
+            "corrupt" => {
+                let (from_s, to_s) = window(spec, rest)?;
+                Ok(Self::Corrupt { from_s, to_s })
+            }
+            other => Err(err(spec, format!("unknown fault kind '{other}'"))),
+        }
+    }
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let d = |ns: u64| format!("{}us", ns as f64 / 1e3);
+        match self {
+            Self::Kill { at_s } => write!(f, "kill@{at_s}"),
+            Self::Restart { at_s } => write!(f, "restart@{at_s}"),
+            Self::Stall { at_s, duration_ns } => write!(f, "stall@{at_s}:{}", d(*duration_ns)),
+            Self::Delay {
+                from_s,
+                to_s,
+                min_ns,
+                max_ns,
+            } if min_ns == max_ns => write!(f, "delay@{from_s}-{to_s}:{}", d(*min_ns)),
+            Self::Delay {
+                from_s,
+                to_s,
+                min_ns,
+                max_ns,
+            } => write!(f, "delay@{from_s}-{to_s}:{}-{}", d(*min_ns), d(*max_ns)),
+            Self::Drop {
+                from_s,
+                to_s,
+                probability,
+            } => write!(f, "drop@{from_s}-{to_s}:{probability}"),
+            Self::Corrupt { from_s, to_s } => write!(f, "corrupt@{from_s}-{to_s}"),
+        }
+    }
+}
+
+impl Fault {
+    /// When the fault begins (s of simulated time).
+    pub fn start_s(&self) -> f64 {
+        match self {
+            Self::Kill { at_s } | Self::Restart { at_s } | Self::Stall { at_s, .. } => *at_s,
+            Self::Delay { from_s, .. }
+            | Self::Drop { from_s, .. }
+            | Self::Corrupt { from_s, .. } => *from_s,
+        }
+    }
+
+    /// The name used in the report's timeline.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Kill { .. } => "kill",
+            Self::Restart { .. } => "restart",
+            Self::Stall { .. } => "stall",
+            Self::Delay { .. } => "delay",
+            Self::Drop { .. } => "drop",
+            Self::Corrupt { .. } => "corrupt",
+        }
+    }
+
+    /// The directive for a fault the controller carries out, with periods of `period_s`.
+    pub fn directive(&self, id: u32, period_s: f64, seed: u64) -> Option<FaultDirective> {
+        let seq = |t: f64| (t / period_s).round() as u64;
+        let mut d = FaultDirective {
+            id,
+            seed,
+            ..FaultDirective::default()
+        };
+        match *self {
+            Self::Stall { at_s, duration_ns } => {
+                d.kind = DIRECTIVE_STALL;
+                d.from_seq = seq(at_s);
+                d.until_seq = d.from_seq + 1;
+                d.stall_ns = duration_ns;
+            }
+            Self::Delay {
+                from_s,
+                to_s,
+                min_ns,
+                max_ns,
+            } => {
+                d.kind = DIRECTIVE_DELAY;
+                (d.from_seq, d.until_seq) = (seq(from_s), seq(to_s));
+                (d.delay_min_ns, d.delay_max_ns) = (min_ns, max_ns);
+            }
+            Self::Drop {
+                from_s,
+                to_s,
+                probability,
+            } => {
+                d.kind = DIRECTIVE_DROP;
+                (d.from_seq, d.until_seq) = (seq(from_s), seq(to_s));
+                d.probability = probability;
+            }
+            Self::Corrupt { from_s, to_s } => {
+                d.kind = DIRECTIVE_CORRUPT;
+                (d.from_seq, d.until_seq) = (seq(from_s), seq(to_s));
+            }
+            Self::Kill { .. } | Self::Restart { .. } => return None,
+        }
+        Some(d)
+    }
+}
+
+pub const DIRECTIVE_STALL: u32 = 1;
+pub const DIRECTIVE_DELAY: u32 = 2;
+pub const DIRECTIVE_DROP: u32 = 3;
+pub const DIRECTIVE_CORRUPT: u32 = 4;
+
+/// Plant → controller on the `control` channel: misbehave for samples `from_seq..until_seq`.
+/// Sent for the whole schedule right after the setup (and again to a restarted controller), so
+/// the controller acts by sample number, deterministically.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("maglev::FaultDirective")]
+pub struct FaultDirective {
+    pub id: u32,
+    /// `DIRECTIVE_*`.
+    pub kind: u32,
+    pub from_seq: u64,
+    pub until_seq: u64,
+    /// Stall: how long to stop answering (wall clock, ns).
+    pub stall_ns: u64,
+    /// Delay: each reply late by a uniform draw from [min, max] (ns).
+    pub delay_min_ns: u64,
+    pub delay_max_ns: u64,
+    /// Drop: probability of dropping each reply.
+    pub probability: f64,
+    /// Seed of the controller's draws for this directive.
+    pub seed: u64,
+}
+
+impl FaultDirective {
+    pub fn covers(&self, seq: u64) -> bool {
+        (self.from_seq..self.until_seq).contains(&seq)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_every_kind_and_round_trips() {
+        let cases = [
+            ("kill@5", Fault::Kill { at_s: 5.0 }),
+            ("restart@5.5", Fault::Restart { at_s: 5.5 }),
+            (
+                "stall@2:1500us",
+                Fault::Stall {
+                    at_s: 2.0,
+                    duration_ns: 1_500_000,
+                },
+            ),
+            (
+                "delay@1-2:2ms",
+                Fault::Delay {
+                    from_s: 1.0,
+                    to_s: 2.0,
+                    min_ns: 2_000_000,
+                    max_ns: 2_000_000,
+                },
+            ),
+            (
+                "delay@1-2:100us-0.5s",
+                Fault::Delay {
+                    from_s: 1.0,
+                    to_s: 2.0,
+                    min_ns: 100_000,
+                    max_ns: 500_000_000,
+                },
+            ),
+            (
+                "drop@0-10:0.25",
+                Fault::Drop {
+                    from_s: 0.0,
+                    to_s: 10.0,
+                    probability: 0.25,
+                },
+            ),
+            (
+                "corrupt@3-4",
+                Fault::Corrupt {
+                    from_s: 3.0,
+                    to_s: 4.0,
+                },
+            ),
+        ];
+        for (text, fault) in cases {
+            let parsed: Fault = text.parse().unwrap();
+            assert_eq!(parsed, fault, "{text}");
+            assert_eq!(parsed.to_string().parse::<Fault>().unwrap(), fault);
+        }
+    }
+
+    #[test]
+    fn bad_specs_say_what_is_wrong() {
+        for (text, needle) in [
+            ("kill5", "missing '@'"),
+            ("explode@3", "unknown fault kind"),
+            ("stall@2:15", "needs a unit"),
+            ("stall@2", "needs a duration"),
+            ("delay@2-1:1ms", "empty"),
+            ("drop@1-2:1.5", "not in [0, 1]"),
+            ("kill@-1", "not a time"),
+            ("delay@1-2:3ms-1ms", "reversed"),
+        ] {
+            let e = text.parse::<Fault>().unwrap_err().to_string();
+            assert!(e.contains(needle), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn directives_cover_their_periods() {
+        let d = "drop@1-2:0.5"
+            .parse::<Fault>()
+            .unwrap()
+            .directive(3, 1e-3, 9)
+            .unwrap();
+        assert_eq!(
+            (d.from_seq, d.until_seq, d.kind),
+            (1000, 2000, DIRECTIVE_DROP)
+        );
+        assert!(d.covers(1000) && d.covers(1999) && !d.covers(2000));
+        assert!("kill@1"
+            .parse::<Fault>()
+            .unwrap()
+            .directive(0, 1e-3, 0)
+            .is_none());
+    }
+}

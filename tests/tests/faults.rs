@@ -1,0 +1,211 @@
+//! Fault injection with real processes and real signals: each fault kind's detection, counts and
+//! timeline in report.json, degraded operation, and nothing lost.
+
+use maglev_tests::*;
+use serde_json::Value;
+use std::time::Duration;
+
+const LIMIT: Duration = Duration::from_secs(120);
+
+/// A 2 s run over 3 spans at 1 kHz with the given faults and extra flags.
+fn run_faults(name: &str, faults: &[&str], extra: &[&str]) -> (Value, std::path::PathBuf) {
+    let out = scratch(name);
+    let mut cmd = plant();
+    cmd.args(["run", "--spans", "3", "--duration", "2", "--quiet", "--out"])
+        .arg(&out)
+        .args(extra);
+    for f in faults {
+        cmd.args(["--fault", f]);
+    }
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(o.status.success(), "{name}: {}", stderr(&o));
+    let r = read_json(&out.join("report.json"));
+    // Nothing lost: every period ran and is in the time history, whatever the controller did.
+    assert_eq!(r["loop"]["cycles"], 2000, "{name}");
+    assert_eq!(r["ended"], "completed");
+    let rows = std::fs::read_to_string(out.join("timeseries.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(
+        rows,
+        1 + 2001,
+        "{name}: a row per period plus t = 0 and the header"
+    );
+    // No orphan: the controller(s) ended with the plant.
+    let id = r["run_id"].as_str().unwrap().to_string();
+    assert!(
+        processes_with(&id).is_empty(),
+        "{name}: a process of run {id} outlived the plant"
+    );
+    // No stale iceoryx2 files of the run.
+    let prefix = format!("mglv_{id}_");
+    let left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(&prefix))
+        .collect();
+    assert!(left.is_empty(), "{name}: stale shared memory {left:?}");
+    (r, out)
+}
+
+fn fault<'a>(r: &'a Value, injected: &str) -> &'a Value {
+    r["faults"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["injected"] == injected)
+        .unwrap_or_else(|| panic!("no timeline entry for {injected}: {}", r["faults"]))
+}
+
+#[test]
+fn a_killed_controller_is_detected_within_two_periods_and_the_backup_law_takes_over() {
+    let _serial = serial();
+    let (r, out) = run_faults("kill", &["kill@1"], &[]);
+    let f = fault(&r, "kill@1");
+    assert_eq!(f["kind"], "controller_lost");
+    assert!(f["detection_periods"].as_u64().unwrap() <= 2, "{f}");
+    assert!(
+        f["detection_latency_ns"].as_u64().unwrap() <= 2_000_000,
+        "{f}"
+    );
+    assert_eq!(f["recovered_at_s"], Value::Null, "nobody restarted it");
+    let l = &r["loop"];
+    // Held for 20 ms, then the plant-side backup law for the rest of the run.
+    assert!(l["held_periods"].as_u64().unwrap() >= 19);
+    assert!(l["backup_periods"].as_u64().unwrap() > 900);
+    assert_eq!(
+        r["vehicle"]["contact"], false,
+        "the backup law lost the car"
+    );
+    // A plot of gap and voltage around the fault.
+    let svg = std::fs::read_to_string(out.join("fault-1-controller_lost.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("kill@1"));
+}
+
+#[test]
+fn a_restarted_controller_attaches_mid_run_and_takes_control_back() {
+    let _serial = serial();
+    let (r, _) = run_faults("restart", &["kill@0.8", "restart@1.2"], &[]);
+    let kill = fault(&r, "kill@0.8");
+    let restart = fault(&r, "restart@1.2");
+    assert_eq!(restart["kind"], "controller_restart");
+    assert_eq!(r["loop"]["controller_restarts"], 1);
+    // Recovered on the new controller's first valid command, soon after its start.
+    let recovered = kill["recovered_at_s"].as_f64().expect("the kill recovered");
+    assert!((1.2..1.5).contains(&recovered), "{kill}");
+    assert!(
+        restart["detection_latency_ns"].as_u64().unwrap() < 500_000_000,
+        "{restart}"
+    );
+    eprintln!(
+        "restart: first applied command {} ms after the new process started",
+        restart["detection_latency_ns"].as_u64().unwrap() as f64 / 1e6
+    );
+}
+
+#[test]
+fn a_stalled_controller_is_caught_by_the_deadlines_alone() {
+    let _serial = serial();
+    let (r, _) = run_faults("stall", &["stall@1:100ms"], &[]);
+    let f = fault(&r, "stall@1:100000us");
+    assert_eq!(f["kind"], "controller_stalled");
+    assert!(f["detection_periods"].as_u64().unwrap() <= 2, "{f}");
+    // About 100 periods unanswered, then control back.
+    let events = f["events"].as_u64().unwrap();
+    assert!((90..=130).contains(&events), "{f}");
+    let recovered = f["recovered_at_s"].as_f64().unwrap();
+    assert!((1.09..1.3).contains(&recovered), "{f}");
+    assert_eq!(
+        r["loop"]["controller_restarts"], 0,
+        "the same process came back"
+    );
+}
+
+#[test]
+fn late_replies_are_counted_and_never_applied() {
+    let _serial = serial();
+    let (r, _) = run_faults("delay", &["delay@1-1.2:1500us"], &[]);
+    let f = fault(&r, "delay@1-1.2:1500us");
+    assert_eq!(f["kind"], "late_replies");
+    assert!(
+        r["loop"]["late_replies"].as_u64().unwrap() >= 100,
+        "{}",
+        r["loop"]
+    );
+    assert!(r["loop"]["deadline_misses"].as_u64().unwrap() >= 190);
+    assert!(f["recovered_at_s"].as_f64().unwrap() >= 1.2);
+    // A delay well inside the deadline is absorbed.
+    let (r, _) = run_faults("small-delay", &["delay@1-1.2:100us-300us"], &[]);
+    assert!(
+        r["loop"]["deadline_misses"].as_u64().unwrap() < 20,
+        "{}",
+        r["loop"]
+    );
+}
+
+#[test]
+fn dropped_replies_are_misses_of_about_the_asked_probability() {
+    let _serial = serial();
+    let (r, _) = run_faults("drop", &["drop@1-1.5:0.5"], &[]);
+    let f = fault(&r, "drop@1-1.5:0.5");
+    assert_eq!(f["kind"], "dropped_replies");
+    let events = f["events"].as_u64().unwrap();
+    assert!(
+        (180..=320).contains(&events),
+        "{events} drops of 500 at p = 0.5"
+    );
+}
+
+#[test]
+fn corrupt_commands_are_rejected_and_the_car_is_unharmed() {
+    let _serial = serial();
+    let (r, _) = run_faults("corrupt", &["corrupt@1-1.1"], &[]);
+    let f = fault(&r, "corrupt@1-1.1");
+    assert_eq!(f["kind"], "rejected_commands");
+    let rejected = r["loop"]["rejected_commands"].as_u64().unwrap();
+    assert!((95..=101).contains(&rejected), "{rejected} rejected of 100");
+    assert_eq!(f["detection_periods"], 0);
+    assert_eq!(r["vehicle"]["contact"], false);
+    assert!(r["vehicle"]["gap_z_min"].as_f64().unwrap() > 0.005);
+}
+
+#[test]
+fn with_zero_voltage_on_loss_the_car_drops_onto_its_skids() {
+    let _serial = serial();
+    let (r, _) = run_faults("zero", &["kill@1"], &["--on-loss", "zero"]);
+    let f = fault(&r, "kill@1");
+    assert_eq!(f["kind"], "controller_lost");
+    assert_eq!(f["contact"], true, "{f}");
+    let first = r["vehicle"]["first_contact_s"].as_f64().unwrap();
+    // Free fall through 20 mm takes 64 ms, plus the coil's decay: well under 0.2 s.
+    assert!((1.03..1.2).contains(&first), "contact at {first} s");
+    assert!(r["loop"]["zero_periods"].as_u64().unwrap() > 900);
+}
+
+#[test]
+fn faults_can_come_from_the_scenario_file() {
+    let _serial = serial();
+    let dir = scratch("scenario-faults-input");
+    let file = dir.join("s.toml");
+    std::fs::write(&file, "faults = [\"corrupt@0.5-0.6\"]\n").unwrap();
+    let (r, out) = run_faults(
+        "scenario-faults",
+        &["kill@1.5"],
+        &["--scenario", file.to_str().unwrap()],
+    );
+    assert_eq!(r["faults"].as_array().unwrap().len(), 2);
+    let written = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
+    assert!(
+        written.contains("corrupt@0.5-0.6") && written.contains("kill@1.5"),
+        "{written}"
+    );
+    // A bad fault spec is refused before anything runs.
+    let mut cmd = plant();
+    cmd.args(["run", "--fault", "explode@1", "--out"])
+        .arg(dir.join("bad"));
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("unknown fault kind"), "{}", stderr(&o));
+}
