@@ -317,6 +317,9 @@ pub struct RunArgs {
     /// How long the last command is held before the degraded mode takes over (ms).
     #[arg(long, value_name = "MS", default_value_t = 20.0)]
     pub hold_ms: f64,
+    /// Do not step the physics: the loop's transport alone, same messages (for benchmarks).
+    #[arg(long)]
+    pub no_physics: bool,
     /// Write every N-th period to timeseries.csv.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub timeseries_every: u64,

@@ -137,6 +137,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             OnLossArg::Zero => OnLoss::Zero,
         },
         hold_ns: (args.hold_ms * 1e6) as u64,
+        physics: !args.no_physics,
     };
     if !args.quiet {
         eprintln!(

@@ -246,6 +246,17 @@ impl Simulation {
         self.last
     }
 
+    /// Advances the clock by one period without any physics: the state stays as it is. For
+    /// measuring the loop's transport alone (`maglev-plant run --no-physics`).
+    pub fn step_frozen(&mut self) {
+        self.step += 1;
+        self.t = self.step as f64 * self.model.dt_s;
+        self.last = StepReport {
+            converged: true,
+            ..StepReport::default()
+        };
+    }
+
     /// Stages 3–4 for the magnet-borne car.
     fn solve_maglev(&mut self, cmd: &Command) -> StepReport {
         let v = self.model.vehicle;

@@ -154,6 +154,8 @@ pub struct RunReport {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MemoryReport {
     pub rss_start_kb: u64,
+    /// After the first second of the loop: the baseline for growth.
+    pub rss_after_first_second_kb: u64,
     pub rss_max_kb: u64,
     pub rss_end_kb: u64,
 }

@@ -85,6 +85,8 @@ pub struct RunConfig {
     pub on_loss: OnLoss,
     /// How long the last command is held before the degraded mode takes over (ns).
     pub hold_ns: u64,
+    /// Step the physics (off: the loop's transport alone, for benchmarks).
+    pub physics: bool,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -327,10 +329,19 @@ pub fn run<W: Write>(
     };
     let rss_max = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(rss_start_kb));
     let rss_probe = rss_max.clone();
+    let rss_first = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let rss_first_probe = rss_first.clone();
     let print_status = cfg.status;
     let on_interval: Option<OnInterval<Status>> = Some(Box::new(
         move |h: &Histograms, s: &Status| {
-            rss_probe.fetch_max(rss_kb(), std::sync::atomic::Ordering::Relaxed);
+            let rss = rss_kb();
+        rss_probe.fetch_max(rss, std::sync::atomic::Ordering::Relaxed);
+        let _ = rss_first_probe.compare_exchange(
+            0,
+            rss,
+            std::sync::atomic::Ordering::Relaxed,
+            std::sync::atomic::Ordering::Relaxed,
+        );
             if !print_status {
                 return;
             }
@@ -547,8 +558,12 @@ pub fn run<W: Write>(
         lp.zero_periods += u64::from(ruling == Ruling::Zero);
 
         let t0 = monotonic_ns();
-        sim.step(applied);
-        observer.observe(&sim)?;
+        if cfg.physics {
+            sim.step(applied);
+            observer.observe(&sim)?;
+        } else {
+            sim.step_frozen();
+        }
         let t1 = monotonic_ns();
         let _ = step_cost.record(t1 - t0);
         if let Some(r) = CarReading::of(&sim) {
@@ -579,6 +594,7 @@ pub fn run<W: Write>(
     let (summary, csv) = observer.finish(&sim);
     let memory = MemoryReport {
         rss_start_kb,
+        rss_after_first_second_kb: rss_first.load(std::sync::atomic::Ordering::Relaxed),
         rss_max_kb: rss_max.load(std::sync::atomic::Ordering::Relaxed),
         rss_end_kb: rss_kb(),
     };
