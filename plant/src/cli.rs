@@ -35,6 +35,9 @@ pub enum Command {
     Run(Box<RunArgs>),
     /// Print the parameters derived from Tables 1–3 (κ0, Γ0, Ψ0, Υ0, γ_z0, f_v1, f_L1, M0, …).
     Params(ParamsArgs),
+    /// The paper's studies (Z-N tuning, time histories, speed and magnet sweeps, claims), in
+    /// parallel, with CSV, SVG plots and studies.json.
+    Studies(StudiesArgs),
 }
 
 /// The settings of a run. Each flag overrides the same key of `--scenario FILE`.
@@ -339,6 +342,22 @@ pub enum OnLossArg {
 }
 
 #[derive(Debug, Args)]
+pub struct StudiesArgs {
+    /// Output directory: CSV files, SVG plots, studies.json.
+    #[arg(long, value_name = "DIR", default_value = "runs/studies")]
+    pub out: PathBuf,
+    /// A reduced set (3 speeds, 3 magnet counts, shorter histories) that runs in under a minute.
+    #[arg(long)]
+    pub quick: bool,
+    /// Worker threads. [default: the machine's cores]
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, Args)]
 pub struct ParamsArgs {
     /// mg1 or mg2.
     #[arg(long, value_parser = parse_vehicle, default_value = "mg2")]
@@ -365,6 +384,14 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Simulate(args) => simulate(*args),
         Command::Run(args) => crate::run_cmd::run(*args),
         Command::Params(args) => params(args),
+        Command::Studies(args) => crate::studies::run(&crate::studies::StudyConfig {
+            out: args.out,
+            quick: args.quick,
+            jobs: args
+                .jobs
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get())),
+            progress: !args.quiet,
+        }),
     }
 }
 

@@ -27,4 +27,5 @@ pub mod plot;
 pub mod rig;
 pub mod run_cmd;
 pub mod simulation;
+pub mod studies;
 pub mod verification;

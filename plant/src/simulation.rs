@@ -246,6 +246,13 @@ impl Simulation {
         self.last
     }
 
+    /// Displaces the car's rigid-body DOF `dof` (see [`crate::car`]) by `by` (m or rad), as an
+    /// initial disturbance for step-response studies (the Z-N tuning run). The gaps follow at
+    /// the next step.
+    pub fn displace_car(&mut self, dof: usize, by: f64) {
+        self.car.u[dof] += by;
+    }
+
     /// Advances the clock by one period without any physics: the state stays as it is. For
     /// measuring the loop's transport alone (`maglev-plant run --no-physics`).
     pub fn step_frozen(&mut self) {

@@ -335,13 +335,13 @@ pub fn run<W: Write>(
     let on_interval: Option<OnInterval<Status>> = Some(Box::new(
         move |h: &Histograms, s: &Status| {
             let rss = rss_kb();
-        rss_probe.fetch_max(rss, std::sync::atomic::Ordering::Relaxed);
-        let _ = rss_first_probe.compare_exchange(
-            0,
-            rss,
-            std::sync::atomic::Ordering::Relaxed,
-            std::sync::atomic::Ordering::Relaxed,
-        );
+            rss_probe.fetch_max(rss, std::sync::atomic::Ordering::Relaxed);
+            let _ = rss_first_probe.compare_exchange(
+                0,
+                rss,
+                std::sync::atomic::Ordering::Relaxed,
+                std::sync::atomic::Ordering::Relaxed,
+            );
             if !print_status {
                 return;
             }
