@@ -294,7 +294,7 @@ fn history(vehicle: VehicleKind, duration_s: Option<f64>) -> Result<History> {
         law.update(&sample, &mut cmd);
         sim.step(&cmd);
         obs.observe(&sim)?;
-        if sim.step_index() % 5 == 0 {
+        if sim.step_index().is_multiple_of(5) {
             let car = sim.car();
             let m = sim.guideway().midspan(0);
             h.t.push(sim.time_s());

@@ -66,7 +66,7 @@ pub fn run_one(job: &ZnJob) -> Result<Vec<(f64, f64)>> {
         sim.sample(&mut sample);
         law.update(&sample, &mut cmd);
         sim.step(&cmd);
-        if sim.step_index() % 2 == 0 {
+        if sim.step_index().is_multiple_of(2) {
             let m = sim.magnets();
             let e: f64 =
                 m.iter().map(|m| (gamma0 - m.gamma) / gamma0).sum::<f64>() / m.len() as f64;
