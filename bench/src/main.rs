@@ -1,32 +1,80 @@
 //! `maglev-bench`: the project's own numbers, measured side by side in one run.
+//!
+//! - `latency`: round trip of the loop (`maglev-plant run`, physics off/on, busy/event
+//!   controller) against raw iceoryx2 and UNIX-socket ping-pongs of the same messages, same
+//!   cores, same rate, interleaved round by round;
+//! - `pacing`: the loop's period adherence at 1–20 kHz, beside cyclictest when installed;
+//! - `step`: plant step cost as the model grows, with an SVG plot;
+//! - `throughput`: a study matrix in-process vs in lockstep over IPC;
+//! - `all` (the default): everything above.
 
+mod child;
+mod harness;
+mod loop_runs;
+mod pacing;
+mod pingpong;
+mod plots;
+mod raw;
+mod report;
+mod round_trip;
+mod socket;
 mod step_cost;
+mod throughput;
 
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use serde_json::{json, Map, Value};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 use step_cost::Case;
 
 #[derive(Debug, Parser)]
 #[command(
     name = "maglev-bench",
     version,
-    about = "Benchmarks of the maglev HIL simulator: plant step cost (more to come)"
+    about = "Benchmarks of the maglev HIL simulator: loop round trip against raw iceoryx2 and \
+             UNIX sockets, period adherence, plant step cost, offline throughput"
 )]
 struct Cli {
     #[command(subcommand)]
-    command: Option<Command>,
-    /// A reduced set that finishes quickly.
+    command: Option<Cmd>,
+    /// A reduced set that finishes quickly (under two minutes for `all`).
     #[arg(long, global = true)]
     quick: bool,
-    /// Also write the results as JSON to FILE.
+    /// Also write the results as JSON to FILE (and the tables as Markdown beside it, FILE.md).
     #[arg(long, global = true, value_name = "FILE")]
     json: Option<PathBuf>,
+    /// Where the SVG plots go.
+    #[arg(
+        long,
+        global = true,
+        value_name = "DIR",
+        default_value = "bench-results"
+    )]
+    plots: PathBuf,
+    /// Interleaved rounds of the latency and pacing runs. [default: 5 latency, 2 pacing; quick 2, 1]
+    #[arg(long, global = true)]
+    rounds: Option<usize>,
+    /// Seconds per variant per round. [default: 3; quick 1]
+    #[arg(long, global = true)]
+    seconds: Option<f64>,
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {
+enum Cmd {
     /// Cost of one plant step as K, modes and spans grow, and the loop rate each allows.
     Step,
+    /// Round trip: the loop vs raw iceoryx2 vs UNIX sockets, interleaved.
+    Latency,
+    /// Period adherence at 1, 5, 10 and 20 kHz (and cyclictest, if installed).
+    Pacing,
+    /// Wall time of a study matrix: in-process simulate vs lockstep over IPC.
+    Throughput,
+    /// Everything (the default).
+    All,
+    /// The pong side of a raw ping-pong (started by the bench itself).
+    #[command(hide = true)]
+    Pong(raw::PongArgs),
 }
 
 fn step_cases(quick: bool) -> Vec<Case> {
@@ -57,56 +105,290 @@ fn step_cases(quick: bool) -> Vec<Case> {
     cases
 }
 
-fn main() -> anyhow::Result<()> {
-    let cli = Cli::parse();
-    let command = cli.command.unwrap_or(Command::Step);
-    let mut json = serde_json::Map::new();
-    match command {
-        Command::Step => {
-            let cases = step_cases(cli.quick);
-            let steps = if cli.quick { 3000 } else { 20_000 };
-            eprintln!("maglev-bench step: {} cases × {steps} steps", cases.len());
-            // Quick: the car just onto the guideway; full: three quarters along (the worst case).
-            let late = if cli.quick { 0.0 } else { 0.75 };
-            let results = step_cost::measure(&cases, steps, 500, late)?;
-            println!(
-                "{:>3} {:>5} {:>5} | {:>9} {:>9} {:>9} {:>9} | {:>9} | {:>10}",
-                "K",
-                "modes",
-                "spans",
-                "mean µs",
-                "p50 µs",
-                "p99 µs",
-                "max µs",
-                "law µs",
-                "rate kHz"
-            );
-            let mut map = serde_json::Map::new();
-            for r in &results {
-                println!(
-                    "{:>3} {:>5} {:>5} | {:>9.2} {:>9.2} {:>9.2} {:>9.1} | {:>9.3} | {:>10.1}",
-                    r.case.magnets,
-                    r.case.modes,
-                    r.case.spans,
-                    r.mean_ns / 1e3,
-                    r.p50_ns as f64 / 1e3,
-                    r.p99_ns as f64 / 1e3,
-                    r.max_ns as f64 / 1e3,
-                    r.law_mean_ns / 1e3,
-                    r.rate_limit_hz / 1e3
-                );
-                map.insert(r.case.key(), serde_json::to_value(r)?);
-            }
-            println!(
-                "(window from {:.0}% of the crossing; rate: the loop rate at which the step takes half the period)",
-                100.0 * results[0].window_start
-            );
-            json.insert("plant_step_ns".into(), map.into());
-        }
+/// A scratch directory for run outputs, removed at the end whatever happens.
+struct Work(PathBuf);
+
+impl Drop for Work {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
     }
-    if let Some(path) = cli.json {
-        std::fs::write(&path, serde_json::to_string_pretty(&json)? + "\n")?;
-        eprintln!("maglev-bench: wrote {}", path.display());
+}
+
+/// Everything gathered, for the JSON, the Markdown and the targets.
+#[derive(Default)]
+struct Out {
+    json: Map<String, Value>,
+    md: String,
+    targets: Vec<(String, String, String, bool)>,
+}
+
+impl Out {
+    fn section(&mut self, title: &str, body: &str) {
+        println!("\n## {title}\n\n{body}");
+        self.md += &format!("\n### {title}\n\n{body}");
+    }
+
+    fn target(&mut self, what: &str, goal: &str, measured: String, met: bool) {
+        self.targets.push((what.into(), goal.into(), measured, met));
+    }
+}
+
+fn step(cli: &Cli, out: &mut Out) -> Result<()> {
+    let cases = step_cases(cli.quick);
+    let steps = if cli.quick { 3000 } else { 20_000 };
+    eprintln!("maglev-bench step: {} cases × {steps} steps", cases.len());
+    // Quick: the car just onto the guideway; full: three quarters along (the worst case).
+    let late = if cli.quick { 0.0 } else { 0.75 };
+    let results = step_cost::measure(&cases, steps, 500, late)?;
+    let mut t = report::Table::new(&[
+        "K", "modes", "spans", "mean µs", "p50 µs", "p99 µs", "max µs", "law µs", "rate kHz",
+    ]);
+    let mut map = Map::new();
+    for r in &results {
+        t.row(vec![
+            r.case.magnets.to_string(),
+            r.case.modes.to_string(),
+            r.case.spans.to_string(),
+            format!("{:.2}", r.mean_ns / 1e3),
+            format!("{:.2}", r.p50_ns as f64 / 1e3),
+            format!("{:.2}", r.p99_ns as f64 / 1e3),
+            format!("{:.1}", r.max_ns as f64 / 1e3),
+            format!("{:.3}", r.law_mean_ns / 1e3),
+            format!("{:.1}", r.rate_limit_hz / 1e3),
+        ]);
+        map.insert(r.case.key(), serde_json::to_value(r)?);
+    }
+    let fits = plots::fits(&results);
+    let mut ft = report::Table::new(&[
+        "K",
+        "ns per mode·span",
+        "intercept µs",
+        "R²",
+        "max deviation",
+    ]);
+    for (k, f) in &fits {
+        ft.row(vec![
+            k.to_string(),
+            format!("{:.2}", f.ns_per_mode_span),
+            format!("{:.2}", f.intercept_ns / 1e3),
+            format!("{:.3}", f.r2),
+            format!("{:.0} %", 100.0 * f.max_rel_dev),
+        ]);
+    }
+    std::fs::create_dir_all(&cli.plots)?;
+    let svg = cli.plots.join("step_cost.svg");
+    plots::step_cost_svg(&results, &svg)
+        .with_context(|| format!("cannot write {}", svg.display()))?;
+    out.section(
+        "Plant step cost",
+        &format!(
+            "{}\n(window from {:.0} % of the crossing, {steps} steps per case; rate: the loop rate at which the step takes half the period; plot: {})\n\nLinear fit of the mean against modes × spans, per K:\n\n{}",
+            t.render(),
+            100.0 * results[0].window_start,
+            svg.display(),
+            ft.render()
+        ),
+    );
+    let mg2 = &results[0];
+    out.target(
+        "plant step, MG-2 (K 16), 80 spans, 20 modes",
+        "mean ≤ 20 µs",
+        format!(
+            "mean {:.1} µs, p99 {:.1} µs",
+            mg2.mean_ns / 1e3,
+            mg2.p99_ns as f64 / 1e3
+        ),
+        mg2.mean_ns <= 20_000.0,
+    );
+    let worst = fits.values().map(|f| f.r2).fold(1.0, f64::min);
+    let dev = fits.values().map(|f| f.max_rel_dev).fold(0.0, f64::max);
+    out.target(
+        "step cost linear in modes × spans",
+        "R² ≥ 0.98 for every K",
+        format!(
+            "lowest R² {worst:.3}; largest deviation from the fit {:.0} %",
+            100.0 * dev
+        ),
+        worst >= 0.98,
+    );
+    out.json.insert("plant_step_ns".into(), map.into());
+    out.json
+        .insert("step_linearity".into(), serde_json::to_value(&fits)?);
+    out.json.insert(
+        "plots".into(),
+        json!({"step_cost": svg.display().to_string()}),
+    );
+    Ok(())
+}
+
+fn latency(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<()> {
+    let rounds = cli.rounds.unwrap_or(if cli.quick { 2 } else { 5 });
+    let seconds = cli.seconds.unwrap_or(if cli.quick { 1.0 } else { 3.0 });
+    let n = round_trip::variants().len();
+    eprintln!("maglev-bench latency: {rounds} rounds × {n} variants × ≤ {seconds} s, interleaved");
+    let rt = round_trip::measure(bins, rounds, seconds, work)?;
+    out.section(
+        "Round trip",
+        &format!(
+            "{}\n1 kHz, {rounds} interleaved rounds × {seconds} s per variant (back to back: half that), merged; plant/ping on core 0, controller/pong on core 1; 1376 B sample out, 304 B command back.\n\n{}",
+            rt.table(),
+            rt.ratio_table()
+        ),
+    );
+    let (rtj, ratios) = rt.json();
+    let r = |k: &str| ratios[k].as_f64().unwrap_or(f64::NAN);
+    let (p50, p99) = (r("loop_vs_raw_p50"), r("loop_vs_raw_p99"));
+    out.target(
+        "loop (physics off) vs raw iceoryx2, p50",
+        "≤ 1.2×",
+        format!("{p50:.2}×"),
+        p50 <= 1.2,
+    );
+    out.target(
+        "loop (physics off) vs raw iceoryx2, p99",
+        "≤ 1.5×",
+        format!("{p99:.2}×"),
+        p99 <= 1.5,
+    );
+    out.json.insert("round_trip".into(), rtj);
+    out.json.insert("ratios".into(), ratios);
+    Ok(())
+}
+
+fn pacing(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<()> {
+    let rounds = cli.rounds.unwrap_or(if cli.quick { 1 } else { 2 });
+    let seconds = cli.seconds.unwrap_or(if cli.quick { 1.0 } else { 3.0 });
+    let cyc = if cli.quick { 2 } else { 5 };
+    eprintln!("maglev-bench pacing: {rounds} rounds × 4 rates × {seconds} s");
+    let p = pacing::measure(bins, rounds, seconds, cyc, work)?;
+    let note = match &p.cyclictest {
+        Ok(bin) => format!(
+            "cyclictest: {} (`-m -a 0 -t 1 -i P -D {cyc} -q -h 20000`, default scheduler)",
+            bin.display()
+        ),
+        Err(why) => why.clone(),
+    };
+    out.section(
+        "Period adherence",
+        &format!(
+            "{}\n`maglev-plant run --no-physics --period-us P`, {rounds} rounds × {seconds} s per rate, default scheduler, plant waiting hybrid (spin 200 µs). {note}\n",
+            p.table()
+        ),
+    );
+    out.json.insert("pacing".into(), p.json());
+    Ok(())
+}
+
+fn throughput(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<()> {
+    let n = throughput::matrix(cli.quick).len();
+    eprintln!("maglev-bench throughput: {n} cases × (simulate, lockstep)");
+    let t = throughput::measure(bins, cli.quick, work)?;
+    out.section(
+        "Offline throughput",
+        &format!(
+            "{}\nMG-1 and MG-2 × {} × {{no seismic, uniform, wave 100 m/s}}, whole crossings, interleaved run by run.\n",
+            t.table(),
+            if cli.quick { "a 4-run subset" } else { "40–100 km/h" }
+        ),
+    );
+    out.json.insert("throughput".into(), t.json());
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    if let Some(Cmd::Pong(a)) = &cli.command {
+        return raw::pong_main(a);
+    }
+    let started = Instant::now();
+    let mut machine = report::Machine::now();
+    let load = report::load1();
+    if load >= 0.5 {
+        eprintln!(
+            "maglev-bench: WARNING: the 1-minute load average is {load:.2} (≥ 0.5): another job is using the CPUs and the numbers will be noisy"
+        );
+    }
+    let command = cli.command.as_ref().unwrap_or(&Cmd::All);
+    let needs_bins = !matches!(command, Cmd::Step);
+    let bins = if needs_bins {
+        Some(child::Bins::locate()?)
+    } else {
+        None
+    };
+    let work = Work(std::env::temp_dir().join(format!("maglev-bench-{}", std::process::id())));
+    std::fs::create_dir_all(&work.0)?;
+    let mut out = Out::default();
+    match command {
+        Cmd::Step => step(&cli, &mut out)?,
+        Cmd::Latency => latency(&cli, bins.as_ref().expect("located"), &work.0, &mut out)?,
+        Cmd::Pacing => pacing(&cli, bins.as_ref().expect("located"), &work.0, &mut out)?,
+        Cmd::Throughput => throughput(&cli, bins.as_ref().expect("located"), &work.0, &mut out)?,
+        Cmd::All => {
+            let b = bins.as_ref().expect("located");
+            latency(&cli, b, &work.0, &mut out)?;
+            pacing(&cli, b, &work.0, &mut out)?;
+            step(&cli, &mut out)?;
+            throughput(&cli, b, &work.0, &mut out)?;
+        }
+        Cmd::Pong(_) => unreachable!("handled above"),
+    }
+    if !out.targets.is_empty() {
+        let mut t = report::Table::new(&["target", "goal", "measured", "verdict"]);
+        for (what, goal, measured, met) in &out.targets {
+            t.row(vec![
+                what.clone(),
+                goal.clone(),
+                measured.clone(),
+                if *met {
+                    "met".into()
+                } else {
+                    "**missed**".into()
+                },
+            ]);
+        }
+        out.section("Targets", &t.render());
+        out.json.insert(
+            "targets".into(),
+            out.targets
+                .iter()
+                .map(|(w, g, m, ok)| json!({"target": w, "goal": g, "measured": m, "met": ok}))
+                .collect::<Vec<_>>()
+                .into(),
+        );
+    }
+    machine.loadavg_end = report::loadavg();
+    let elapsed = started.elapsed().as_secs_f64();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let tail = format!(
+        "\n{} — {} vCPUs, kernel {}, {}; load average {} at the start, {} at the end; {elapsed:.0} s in all (`maglev-bench {}`).\n",
+        machine.date,
+        machine.nproc,
+        machine.kernel,
+        machine.cpu_model,
+        machine.loadavg_start,
+        machine.loadavg_end,
+        args.join(" ")
+    );
+    println!("{tail}");
+    out.md += &tail;
+    out.json
+        .insert("machine".into(), serde_json::to_value(&machine)?);
+    out.json.insert(
+        "run".into(),
+        json!({"args": args, "quick": cli.quick, "elapsed_s": elapsed, "load_warning": load >= 0.5}),
+    );
+    if let Some(path) = &cli.json {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)?;
+        }
+        std::fs::write(path, serde_json::to_string_pretty(&out.json)? + "\n")?;
+        let md = path.with_extension("md");
+        std::fs::write(&md, &out.md)?;
+        eprintln!(
+            "maglev-bench: wrote {} and {}",
+            path.display(),
+            md.display()
+        );
     }
     Ok(())
 }
