@@ -19,6 +19,8 @@ pub struct LoopSpec {
     pub physics: bool,
     pub event: bool,
     pub period_us: u64,
+    /// The plant's `--waiting` (`hybrid`, its default, or `sleep`).
+    pub waiting: &'static str,
 }
 
 /// What one run gave: its report and the merged histograms of its interval log.
@@ -36,6 +38,7 @@ pub fn run(bins: &Bins, spec: &LoopSpec, duration_s: f64, dir: &Path) -> Result<
     cmd.arg("run")
         .args(["--period-us", &spec.period_us.to_string()])
         .args(["--duration", &format!("{duration_s}")])
+        .args(["--waiting", spec.waiting])
         .args(["--quiet", "--no-timeseries", "--out"])
         .arg(dir)
         .env("IOX2_LOG_LEVEL", "Error");

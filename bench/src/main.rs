@@ -263,7 +263,7 @@ fn pacing(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<(
     let p = pacing::measure(bins, rounds, seconds, cyc, work)?;
     let note = match &p.cyclictest {
         Ok(bin) => format!(
-            "cyclictest: {} (`-m -a 0 -t 1 -i P -D {cyc} -q -h 20000`, default scheduler)",
+            "cyclictest: {} (`-m -a 0 -t 1 -i P -D {cyc} -q -h 10000 --laptop`: default scheduler, no `/dev/cpu_dma_latency`, sleeping wake-ups — compare with the `sleep` row)",
             bin.display()
         ),
         Err(why) => why.clone(),
@@ -271,7 +271,7 @@ fn pacing(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<(
     out.section(
         "Period adherence",
         &format!(
-            "{}\n`maglev-plant run --no-physics --period-us P`, {rounds} rounds × {seconds} s per rate, default scheduler, plant waiting hybrid (spin 200 µs). {note}\n",
+            "{}\n`maglev-plant run --no-physics --period-us P`, {rounds} rounds × {seconds} s per rate, default scheduler, plant waiting hybrid (its default: sleep, then spin the last 200 µs) or sleep (`--waiting sleep`, clock_nanosleep alone). {note}\n",
             p.table()
         ),
     );

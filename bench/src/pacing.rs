@@ -19,6 +19,8 @@ pub const PERIODS_US: [u64; 4] = [1000, 200, 100, 50];
 #[derive(Debug, Default, Clone, Serialize)]
 pub struct Rate {
     pub period_us: u64,
+    /// The plant's `--waiting` (hybrid: its default; sleep: like cyclictest).
+    pub waiting: &'static str,
     pub cycles: u64,
     pub deadline_misses: u64,
     pub late_wakeups: u64,
@@ -52,8 +54,8 @@ pub fn find_cyclictest() -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
-/// Runs `cyclictest -m -a 0 -t 1 -i I -D S -q -h 20000` (default scheduler, as the plant by
-/// default) and parses its summary and histogram.
+/// Runs `cyclictest -m -a 0 -t 1 -i I -D S -q -h 10000 --laptop` (default scheduler and no
+/// `/dev/cpu_dma_latency`, as the plant by default) and parses its summary and histogram.
 fn cyclictest(bin: &Path, interval_us: u64, seconds: u64, log: &Path) -> Result<Cyclic> {
     let args = [
         "-m".to_string(),
@@ -67,7 +69,10 @@ fn cyclictest(bin: &Path, interval_us: u64, seconds: u64, log: &Path) -> Result<
         seconds.to_string(),
         "-q".into(),
         "-h".into(),
-        "20000".into(),
+        "10000".into(),
+        // Like the plant by default: do not hold /dev/cpu_dma_latency at 0 (cyclictest does
+        // unless told otherwise).
+        "--laptop".into(),
     ];
     let out = log.with_extension("out");
     let mut cmd = Command::new(bin);
@@ -172,31 +177,32 @@ pub fn measure(
 ) -> Result<Pacing> {
     let mut rates: Vec<Rate> = PERIODS_US
         .iter()
-        .map(|&p| Rate {
-            period_us: p,
+        .map(|&p| (p, "hybrid"))
+        .chain(std::iter::once((1000, "sleep")))
+        .map(|(period_us, waiting)| Rate {
+            period_us,
+            waiting,
             ..Rate::default()
         })
         .collect();
-    let mut wake: Vec<Histogram<u64>> = PERIODS_US.iter().map(|_| new_hist()).collect();
-    let mut rtt: Vec<Histogram<u64>> = PERIODS_US.iter().map(|_| new_hist()).collect();
+    let mut wake: Vec<Histogram<u64>> = rates.iter().map(|_| new_hist()).collect();
+    let mut rtt: Vec<Histogram<u64>> = rates.iter().map(|_| new_hist()).collect();
     for r in 0..rounds {
         for (i, rate) in rates.iter_mut().enumerate() {
             eprintln!(
-                "  round {}/{rounds}: {} µs period ({seconds:.1} s)",
+                "  round {}/{rounds}: {} µs period, waiting {} ({seconds:.1} s)",
                 r + 1,
-                rate.period_us
+                rate.period_us,
+                rate.waiting
             );
             let spec = LoopSpec {
                 physics: false,
                 event: false,
                 period_us: rate.period_us,
+                waiting: rate.waiting,
             };
-            let run = loop_runs::run(
-                bins,
-                &spec,
-                seconds,
-                &work.join(format!("pacing-{}", rate.period_us)),
-            )?;
+            let dir = work.join(format!("pacing-{}-{}", rate.period_us, rate.waiting));
+            let run = loop_runs::run(bins, &spec, seconds, &dir)?;
             let l = &run.report.loop_;
             rate.cycles += l.cycles;
             rate.deadline_misses += l.deadline_misses;
@@ -214,7 +220,7 @@ pub fn measure(
     }
     let cyclictest = match find_cyclictest() {
         Some(bin) => {
-            for rate in rates.iter_mut() {
+            for rate in rates.iter_mut().filter(|r| r.waiting == "hybrid") {
                 eprintln!("  cyclictest -i {} ({cyclic_seconds} s)", rate.period_us);
                 let log = work.join(format!("cyclictest-{}.log", rate.period_us));
                 match cyclictest(&bin, rate.period_us, cyclic_seconds, &log) {
@@ -238,6 +244,7 @@ impl Pacing {
     pub fn table(&self) -> String {
         let mut t = Table::new(&[
             "rate",
+            "plant waiting",
             "cycles",
             "misses",
             "in late wake-ups",
@@ -257,11 +264,13 @@ impl Pacing {
                     c.p99_us.map_or("—".into(), |v| v.to_string()),
                     c.max_us
                 ),
-                (None, Ok(_)) => "failed".into(),
+                (None, Ok(_)) if r.waiting == "hybrid" => "failed".into(),
+                (None, Ok(_)) => "(see 1 kHz above)".into(),
                 (None, Err(_)) => "not installed".into(),
             };
             t.row(vec![
                 format!("{} kHz", 1000 / r.period_us),
+                r.waiting.to_string(),
                 r.cycles.to_string(),
                 format!(
                     "{} ({:.3} %)",

@@ -45,6 +45,7 @@ pub fn variants() -> Vec<Variant> {
             physics,
             event,
             period_us: PERIOD_US,
+            waiting: "hybrid",
         })
     };
     let rw = |transport, wait, pace| {
