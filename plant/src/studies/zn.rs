@@ -113,6 +113,16 @@ pub struct ZnResult {
     pub evidence: Vec<Oscillation>,
 }
 
+/// The K_p at which the sampled PI on the coil goes unstable: with the voltage held over a
+/// period T, the current loop's pole is e^(−a) − (1 − e^(−a)) K_p/(R0 h_z0), a = R0 h_z0 T/Γ0;
+/// it reaches −1 at K_p = R0 h_z0 (1 + e^(−a))/(1 − e^(−a)).
+pub fn sampled_gain_limit() -> f64 {
+    let v = maglev_shared::params::VehicleParams::preset(maglev_shared::params::VehiclePreset::Mg1);
+    let r0h = v.resistance_ohm * v.gap_z0_m;
+    let a = r0h * Scenario::default().dt_s / v.gamma0_hm;
+    r0h * (1.0 + (-a).exp()) / (1.0 - (-a).exp())
+}
+
 fn fit(kp: f64, x: &[(f64, f64)]) -> Oscillation {
     let tail: Vec<(f64, f64)> = x.iter().copied().filter(|(t, _)| *t > 0.5).collect();
     let mean = tail.iter().map(|p| p.1).sum::<f64>() / tail.len().max(1) as f64;
@@ -204,19 +214,32 @@ pub fn analyse(jobs: &[ZnJob], runs: &[Vec<(f64, f64)>]) -> Vec<ZnResult> {
                     "sustained oscillation first at K_p = {k} (decaying below it): K_cr = {k}"
                 ),
                 None if evidence.iter().all(|o| o.sustained_or_growing) => {
-                    let linear: Vec<&Oscillation> =
-                        evidence.iter().filter(|o| o.behaviour != "limit cycle").collect();
-                    let cycle = evidence.iter().find(|o| o.behaviour == "limit cycle");
+                    let band: Vec<&Oscillation> =
+                        evidence.iter().filter(|o| o.behaviour == "sustained").collect();
+                    let k_star = sampled_gain_limit();
+                    let unstable: Vec<f64> = evidence
+                        .iter()
+                        .filter(|o| o.behaviour == "limit cycle" && o.kp > k_star)
+                        .map(|o| o.kp)
+                        .collect();
+                    let low = evidence.first();
                     format!(
-                        "no critical gain in the Z-N sense: with K_i = 0 the oscillation decays at no K_p tried. In the linear range (K_p {}–{}) it grows slowly ({:+.1}% to {:+.1}% per cycle: the coil lag Γ0 destabilises the heave loop, less so as K_p rises — the opposite of what the rule assumes), with the period of the Γ0 → 0 theory, 2π√((K_p + R0 h_z0)/(2 R0 g)).{}",
-                        linear.first().map_or(f64::NAN, |o| o.kp),
-                        linear.last().map_or(f64::NAN, |o| o.kp),
-                        100.0 * linear.first().map_or(f64::NAN, |o| o.change_per_cycle),
-                        100.0 * linear.last().map_or(f64::NAN, |o| o.change_per_cycle),
-                        cycle.map_or(String::new(), |o| format!(
-                            " From K_p = {} on, the sampled current loop itself is unstable (its fast mode crosses z = −1 near K_p ≈ R0 h_z0 (1 + e^(−R0 h_z0 T/Γ0))/(1 − e^(−R0 h_z0 T/Γ0)) ≈ 0.16 at T = 1 ms) and the car falls into a large limit cycle (|e| up to {:.2}).",
-                            o.kp, o.error_max
-                        ))
+                        "no critical gain in the Z-N sense: with K_i = 0 the oscillation decays at no K_p tried, so there is no stable range below a K_cr. At the smallest gain (K_p = {}) it grows by {:+.1}% per cycle (the coil lag Γ0 destabilises the heave loop, less as K_p rises — the opposite of what the rule assumes); {} it is sustained within ±1% per cycle{}; from K_p = {} on the sampled current loop itself is unstable (its fast mode passes z = −1 at K_p ≈ {:.3} for the 1 ms period) and the car falls into a limit cycle. Table 3's K_cr = 0.2, T_cr = 0.65/0.67 s compare with the Γ0 → 0 theory, where every K_p oscillates undamped with period 2π√((K_p + R0 h_z0)/(2 R0 g)) = 0.666 s at 0.2.",
+                        low.map_or(f64::NAN, |o| o.kp),
+                        100.0 * low.map_or(f64::NAN, |o| o.change_per_cycle),
+                        match (band.first(), band.last()) {
+                            (Some(a), Some(b)) => format!("for K_p = {}–{}", a.kp, b.kp),
+                            _ => "at no gain".into(),
+                        },
+                        match (band.first(), band.last()) {
+                            (Some(a), Some(b)) => format!(
+                                ", with periods {:.2}–{:.2} s",
+                                a.period_s, b.period_s
+                            ),
+                            _ => String::new(),
+                        },
+                        unstable.first().map_or("—".to_string(), |k| k.to_string()),
+                        k_star
                     )
                 }
                 None => "no critical gain in the searched range: the oscillation decays at every K_p tried".into(),
