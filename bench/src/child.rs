@@ -50,7 +50,17 @@ pub struct Child {
 }
 
 impl Child {
+    /// Starts `cmd`; the child gets SIGTERM if the thread that started it dies (the bench
+    /// killed), so nothing outlives the bench.
     pub fn spawn(cmd: &mut Command, name: &str) -> Result<Self> {
+        use std::os::unix::process::CommandExt;
+        // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
+        unsafe {
+            cmd.pre_exec(|| {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong);
+                Ok(())
+            });
+        }
         let inner = cmd
             .spawn()
             .with_context(|| format!("cannot start {name} ({:?})", cmd.get_program()))?;

@@ -235,7 +235,7 @@ fn latency(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<
             rt.ratio_table()
         ),
     );
-    let (rtj, ratios) = rt.json();
+    let (rtj, ratios, setup) = rt.json();
     let r = |k: &str| ratios[k].as_f64().unwrap_or(f64::NAN);
     let (p50, p99) = (r("loop_vs_raw_p50"), r("loop_vs_raw_p99"));
     out.target(
@@ -252,6 +252,7 @@ fn latency(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<
     );
     out.json.insert("round_trip".into(), rtj);
     out.json.insert("ratios".into(), ratios);
+    out.json.insert("round_trip_setup".into(), setup);
     Ok(())
 }
 

@@ -334,7 +334,8 @@ impl RoundTrips {
         t.render()
     }
 
-    pub fn json(&self) -> (Value, Value) {
+    /// (`round_trip` by variant, `ratios`, `round_trip_setup`).
+    pub fn json(&self) -> (Value, Value, Value) {
         let mut rt = serde_json::Map::new();
         for m in &self.merged {
             let mut v = serde_json::to_value(Pcts::of(&m.total)).expect("plain data");
@@ -367,18 +368,15 @@ impl RoundTrips {
             ratios.insert(k.into(), json!(v));
             ratios.insert(format!("{k}_rounds"), json!(rs));
         }
-        rt.insert(
-            "_setup".into(),
-            json!({
-                "rounds": self.rounds,
-                "seconds_per_variant_per_round": self.seconds,
-                "period_us": PERIOD_US,
-                "waiting": "hybrid (sleep, spin the last 200 µs), as the plant's default",
-                "cores": {"plant_or_ping": raw::PING_CORE, "controller_or_pong": raw::PONG_CORE},
-                "payload_bytes": {"state_sample": std::mem::size_of::<maglev_shared::messages::StateSample>(), "command": std::mem::size_of::<maglev_shared::messages::Command>()},
-                "round_trip": "plant/ping send stamp (after the loan, before the payload is written) to the matching reply received",
-            }),
-        );
-        (rt.into(), ratios.into())
+        let setup = json!({
+            "rounds": self.rounds,
+            "seconds_per_variant_per_round": self.seconds,
+            "period_us": PERIOD_US,
+            "waiting": "hybrid (sleep, spin the last 200 µs), as the plant's default",
+            "cores": {"plant_or_ping": raw::PING_CORE, "controller_or_pong": raw::PONG_CORE},
+            "payload_bytes": {"state_sample": std::mem::size_of::<maglev_shared::messages::StateSample>(), "command": std::mem::size_of::<maglev_shared::messages::Command>()},
+            "round_trip": "plant/ping send stamp (after the loan, before the payload is written) to the matching reply received",
+        });
+        (rt.into(), ratios.into(), setup)
     }
 }
