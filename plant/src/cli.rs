@@ -200,13 +200,20 @@ pub struct SimulateArgs {
     /// Output directory: scenario.toml, timeseries.csv, summary.json.
     #[arg(long, value_name = "DIR", default_value = "runs/simulate")]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+/// What a run writes and shows, for `simulate` and `run` alike.
+#[derive(Debug, Clone, Args)]
+pub struct OutputArgs {
     /// Write every N-th step to timeseries.csv.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub timeseries_every: u64,
     /// Do not write timeseries.csv.
     #[arg(long)]
     pub no_timeseries: bool,
-    /// No progress line.
+    /// No progress or status line.
     #[arg(long)]
     pub quiet: bool,
 }
@@ -323,15 +330,8 @@ pub struct RunArgs {
     /// Do not step the physics: the loop's transport alone, same messages (for benchmarks).
     #[arg(long)]
     pub no_physics: bool,
-    /// Write every N-th period to timeseries.csv.
-    #[arg(long, value_name = "N", default_value_t = 1)]
-    pub timeseries_every: u64,
-    /// Do not write timeseries.csv.
-    #[arg(long)]
-    pub no_timeseries: bool,
-    /// No status line.
-    #[arg(long)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub output: OutputArgs,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -400,12 +400,12 @@ fn simulate(args: SimulateArgs) -> Result<()> {
     let model = Model::build(&scenario)?;
     let dir = RunDir::create(&args.out)?;
     dir.write_scenario(&scenario)?;
-    let csv = if args.no_timeseries {
+    let csv = if args.output.no_timeseries {
         None
     } else {
         Some(dir.timeseries_writer()?)
     };
-    let show = !args.quiet && std::io::stderr().is_terminal();
+    let show = !args.output.quiet && std::io::stderr().is_terminal();
     let started = std::time::Instant::now();
     let mut progress = |t: f64, duration: f64| {
         if show {
@@ -415,7 +415,7 @@ fn simulate(args: SimulateArgs) -> Result<()> {
             );
         }
     };
-    let (summary, csv) = offline::run(model, csv, args.timeseries_every, &mut progress)?;
+    let (summary, csv) = offline::run(model, csv, args.output.timeseries_every, &mut progress)?;
     if show {
         eprintln!();
     }
@@ -424,7 +424,7 @@ fn simulate(args: SimulateArgs) -> Result<()> {
     }
     dir.write_summary(&summary)?;
     let v = &summary.vehicle;
-    if !args.quiet {
+    if !args.output.quiet {
         eprintln!(
             "simulate: {} steps in {:.2} s; a_l,max = {:.4} m/s², a_v,max = {:.4} m/s², gap_z {:.2}–{:.2} mm{}; results in {}",
             summary.solver.steps,

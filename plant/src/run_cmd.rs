@@ -126,7 +126,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         rt: args.rt.then_some((args.rt_priority, args.dma_latency)),
         connect_timeout: Duration::from_secs_f64(args.connect_timeout_s),
         lockstep_timeout: Duration::from_secs_f64(args.lockstep_timeout_s),
-        status: !args.quiet,
+        status: !args.output.quiet,
         latency_log: Some(dir.path("latency.hlog")),
         faults,
         fault_seed: scenario.seed,
@@ -139,7 +139,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         hold_ns: (args.hold_ms * 1e6) as u64,
         physics: !args.no_physics,
     };
-    if !args.quiet {
+    if !args.output.quiet {
         eprintln!(
             "maglev-plant run {run_id}: {} over {} spans at {} km/h, period {} µs, {} pace",
             scenario.vehicle.name(),
@@ -152,12 +152,12 @@ pub fn run(args: RunArgs) -> Result<()> {
             }
         );
     }
-    let csv = if args.no_timeseries {
+    let csv = if args.output.no_timeseries {
         None
     } else {
         Some(dir.timeseries_writer()?)
     };
-    let (outcome, csv) = realtime::run(model, &cfg, run_id, csv, args.timeseries_every)
+    let (outcome, csv) = realtime::run(model, &cfg, run_id, csv, args.output.timeseries_every)
         .context("the real-time run failed")?;
     if let Some(w) = csv {
         dir.finish_timeseries(w)?;
@@ -165,7 +165,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     dir.write_summary(&outcome.summary)?;
     let plots = crate::fault_plots::write(&args.out, &outcome.report.faults)?;
     dir.write_json("report.json", &outcome.report)?;
-    if !args.quiet {
+    if !args.output.quiet {
         eprint!("{}", table(&outcome.report));
         for p in plots {
             eprintln!("  plot: {}", p.display());
