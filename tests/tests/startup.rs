@@ -7,6 +7,21 @@ use std::time::{Duration, Instant};
 
 const LIMIT: Duration = Duration::from_secs(60);
 
+/// Starts a 4-span real-time run with run id `id` and returns once its loop is under way.
+fn start_long_run(id: &str, out: &std::path::Path) -> std::process::Child {
+    let mut cmd = plant();
+    cmd.args(["run", "--spans", "4", "--quiet", "--run-id", id, "--out"])
+        .arg(out);
+    let child = start(cmd);
+    let started = Instant::now();
+    while !out.join("timeseries.csv.partial").exists() {
+        assert!(started.elapsed() < LIMIT, "the run never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    child
+}
+
 fn script(dir: &std::path::Path, name: &str, body: &str) -> std::path::PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, format!("#!/bin/sh\n{body}\n")).unwrap();
@@ -83,18 +98,7 @@ fn a_run_id_in_use_is_refused_and_ctrl_c_still_writes_the_report() {
     let _serial = serial();
     let dir = scratch("inuse");
     let id = run_id("inuse");
-    let mut first = plant();
-    first
-        .args(["run", "--spans", "4", "--quiet", "--run-id", &id, "--out"])
-        .arg(dir.join("first"));
-    let first = start(first);
-    // Wait until the first run is under way.
-    let started = Instant::now();
-    while !dir.join("first/timeseries.csv.partial").exists() {
-        assert!(started.elapsed() < LIMIT, "the first run never started");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(300));
+    let first = start_long_run(&id, &dir.join("first"));
     let mut second = plant();
     second
         .args([
@@ -136,17 +140,7 @@ fn a_run_after_a_killed_run_starts_cleanly() {
     let _serial = serial();
     let dir = scratch("stale");
     let id = run_id("stale");
-    let mut victim = plant();
-    victim
-        .args(["run", "--spans", "4", "--quiet", "--run-id", &id, "--out"])
-        .arg(dir.join("killed"));
-    let victim = start(victim);
-    let started = Instant::now();
-    while !dir.join("killed/timeseries.csv.partial").exists() {
-        assert!(started.elapsed() < LIMIT, "the run never started");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(300));
+    let victim = start_long_run(&id, &dir.join("killed"));
     // SAFETY: signalling our own child.
     unsafe { libc::kill(victim.id() as libc::pid_t, libc::SIGKILL) };
     let _ = finish(victim, LIMIT);

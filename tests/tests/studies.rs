@@ -8,7 +8,8 @@ fn quick_studies_write_every_figure_and_judge_every_claim() {
     let _serial = serial();
     let out = scratch("studies");
     let mut cmd = plant();
-    cmd.args(["studies", "--quick", "--quiet", "--out"]).arg(&out);
+    cmd.args(["studies", "--quick", "--quiet", "--out"])
+        .arg(&out);
     let o = run_with_watchdog(cmd, Duration::from_secs(300));
     assert!(o.status.success(), "{}", stderr(&o));
     let s = read_json(&out.join("studies.json"));
@@ -17,7 +18,10 @@ fn quick_studies_write_every_figure_and_judge_every_claim() {
     for (i, c) in claims.iter().enumerate() {
         assert_eq!(c["id"], i as u64 + 1);
         assert!(c["holds"].is_boolean() && c["claim"].is_string());
-        assert!(c["evidence"].as_object().is_some_and(|e| !e.is_empty()), "{c}");
+        assert!(
+            c["evidence"].as_object().is_some_and(|e| !e.is_empty()),
+            "{c}"
+        );
     }
     for zn in s["zn"].as_array().unwrap() {
         assert!(zn["verdict"].as_str().is_some_and(|v| !v.is_empty()));
@@ -38,6 +42,9 @@ fn quick_studies_write_every_figure_and_judge_every_claim() {
         assert!(text.len() > 200, "{f} is nearly empty");
     }
     // The sweep covers both vehicles and the three excitations at every speed.
-    let rows = std::fs::read_to_string(out.join("speed_sweep.csv")).unwrap().lines().count();
+    let rows = std::fs::read_to_string(out.join("speed_sweep.csv"))
+        .unwrap()
+        .lines()
+        .count();
     assert_eq!(rows, 1 + 2 * 3 * 3);
 }
