@@ -272,9 +272,11 @@ pub struct RunArgs {
     /// How the plant waits for each period.
     #[arg(long, value_enum, default_value_t = WaitingArg::Hybrid)]
     pub waiting: WaitingArg,
-    /// With --waiting hybrid: spin this long before each period (µs).
-    #[arg(long, value_name = "MICROSECONDS", default_value_t = 200)]
-    pub spin_us: u64,
+    /// With --waiting hybrid: spin this long before each period (µs). [default: 200; with --rt
+    /// at most half the period, so that a SCHED_FIFO plant sleeps part of every period and the
+    /// kernel's RT throttling never stops it]
+    #[arg(long, value_name = "MICROSECONDS")]
+    pub spin_us: Option<u64>,
     /// Who starts the controller.
     #[arg(long, value_enum, default_value_t = ControllerArg::Spawn)]
     pub controller: ControllerArg,
@@ -296,7 +298,9 @@ pub struct RunArgs {
     /// Do not pin either process.
     #[arg(long)]
     pub no_pin: bool,
-    /// Ask for SCHED_FIFO and locked memory for both processes (reports plainly if refused).
+    /// Ask for SCHED_FIFO and locked memory (reports plainly if refused): for the plant, and for
+    /// the controller if it waits on events (a spinning SCHED_FIFO controller would be stopped by
+    /// the kernel's RT throttling 50 ms every second).
     #[arg(long)]
     pub rt: bool,
     /// SCHED_FIFO priority with --rt.

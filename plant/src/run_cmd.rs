@@ -85,7 +85,10 @@ pub fn run(args: RunArgs) -> Result<()> {
             if let Some(c) = controller_core {
                 a.extend(["--core".into(), c.to_string()]);
             }
-            if args.rt {
+            // A busy-polling SCHED_FIFO controller never sleeps, so the kernel's RT throttling
+            // (95 % of each second) stops it for 50 ms a second: measured here, ~45 misses a
+            // second at 1 kHz. Only a controller that sleeps on events gets SCHED_FIFO.
+            if args.rt && args.controller_wait == ControllerWaitArg::Event {
                 a.extend([
                     "--rt".into(),
                     "--rt-priority".into(),
@@ -94,6 +97,10 @@ pub fn run(args: RunArgs) -> Result<()> {
                 if args.dma_latency {
                     a.push("--dma-latency".into());
                 }
+            } else if args.rt && !args.output.quiet {
+                eprintln!(
+                    "maglev-plant: --rt: SCHED_FIFO for the plant only; a spinning controller stays on the default scheduler (RT throttling would stop it 50 ms every second)"
+                );
             }
             ControllerSource::Spawn(ControllerSpec {
                 bin: args
@@ -115,7 +122,17 @@ pub fn run(args: RunArgs) -> Result<()> {
             WaitingArg::Sleep => Waiting::Sleep,
             WaitingArg::Spin => Waiting::Spin,
             WaitingArg::Hybrid => Waiting::Hybrid {
-                spin_ns: args.spin_us * 1000,
+                spin_ns: args.spin_us.map_or_else(
+                    || {
+                        let default = 200_000;
+                        if args.rt {
+                            default.min(period_ns / 2)
+                        } else {
+                            default
+                        }
+                    },
+                    |us| us * 1000,
+                ),
             },
         },
         controller,

@@ -278,11 +278,13 @@ pub fn run<W: Write>(
     every: u64,
 ) -> Result<(RunOutcome, Option<W>), RigError> {
     let rss_start_kb = rss_kb();
-    let supervisor = SupervisorThread::start()?;
     let mut plant_rt = RtOutcome::default();
     if let Some(core) = cfg.plant_core {
         rt::pin_to_core(core, &mut plant_rt);
     }
+    // Started after pinning, so the supervisor (and the controller's fork) inherit the plant's
+    // core instead of landing on the controller's.
+    let supervisor = SupervisorThread::start()?;
     let _dma = cfg
         .rt
         .and_then(|(prio, dma)| rt::request_realtime(prio, dma, &mut plant_rt));
