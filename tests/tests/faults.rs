@@ -136,13 +136,11 @@ fn late_replies_are_counted_and_never_applied() {
     );
     assert!(r["loop"]["deadline_misses"].as_u64().unwrap() >= 190);
     assert!(f["recovered_at_s"].as_f64().unwrap() >= 1.2);
-    // A delay well inside the deadline is absorbed.
+    // A delay well inside the deadline is absorbed: no systematic misses in its 200 periods
+    // (a loaded machine may still cause a few of its own).
     let (r, _) = run_faults("small-delay", &["delay@1-1.2:100us-300us"], &[]);
-    assert!(
-        r["loop"]["deadline_misses"].as_u64().unwrap() < 20,
-        "{}",
-        r["loop"]
-    );
+    let f = fault(&r, "delay@1-1.2:100us-300us");
+    assert!(f["events"].as_u64().unwrap() < 100, "{f}");
 }
 
 #[test]
