@@ -144,6 +144,9 @@ fn valid(cmd: &Command, magnets: usize, supply_limit_v: f64) -> bool {
         && cmd.voltage_v[..magnets].iter().all(|v| v.abs() <= v_max)
 }
 
+/// The plant's own budget per period with `--no-physics` (ns).
+const NO_PHYSICS_BUDGET_NS: u64 = 5_000;
+
 /// Times a few hundred steps of the same model to set the default deadline.
 fn step_budget_ns(model: &Model) -> Result<u64, RigError> {
     let scenario = model.scenario.clone();
@@ -291,7 +294,12 @@ pub fn run<W: Write>(
     for r in &plant_rt.refusals {
         eprintln!("maglev-plant: {r}");
     }
-    let step_budget = step_budget_ns(&model)?;
+    // Without physics there is no step to budget for: only the publish and the bookkeeping.
+    let step_budget = if cfg.physics {
+        step_budget_ns(&model)?
+    } else {
+        NO_PHYSICS_BUDGET_NS
+    };
     let deadline_ns = cfg.deadline_ns.unwrap_or_else(|| {
         cfg.period_ns
             .saturating_sub(step_budget)
