@@ -7,6 +7,12 @@ use maglev_shared::params::VehicleParams;
 /// the skid carries the car, so the value only keeps the arithmetic finite.
 pub const GAP_FLOOR_M: f64 = 1.0e-4;
 
+/// The iron saturates: the attraction κ0 γ² never exceeds this multiple of its nominal value
+/// κ0 γ_z0² (a flux density about twice nominal). The regulated loop keeps γ within a few per cent
+/// of γ_z0, so this never acts in normal operation; it keeps a car that lost its controller from
+/// being launched by the 1/h² force of a nearly closed gap.
+pub const SATURATION_FACTOR: f64 = 4.0;
+
 /// χ = π h_y/(4 h_z) is kept above this: the guidance factors of Eq. 8 have a pole at χ = −1
 /// (a lateral offset of −4h_z/π, far outside the model's range), which must not produce infinities.
 const CHI_FLOOR: f64 = -0.5;
@@ -15,6 +21,8 @@ const CHI_FLOOR: f64 = -0.5;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MagnetModel {
     pub kappa0: f64,
+    /// Largest attraction κ0 γ² (N), see [`SATURATION_FACTOR`].
+    pub attraction_max_n: f64,
     pub pole_width_m: f64,
     pub gamma0_hm: f64,
     pub resistance_ohm: f64,
@@ -41,6 +49,7 @@ impl MagnetModel {
         let skid_stiffness = 1.0e8;
         Self {
             kappa0: v.kappa0(),
+            attraction_max_n: SATURATION_FACTOR * v.kappa0() * v.gamma_z0().powi(2),
             pole_width_m: v.pole_width_m,
             gamma0_hm: v.gamma0_hm,
             resistance_ohm: v.resistance_ohm,
@@ -55,7 +64,7 @@ impl MagnetModel {
     pub fn force(&self, gamma: f64, gap_z: f64, gap_rate: f64, offset_y: f64) -> MagnetForce {
         let h = gap_z.max(GAP_FLOOR_M);
         let chi = (std::f64::consts::PI * offset_y / (4.0 * h)).max(CHI_FLOOR);
-        let attraction = self.kappa0 * gamma * gamma;
+        let attraction = (self.kappa0 * gamma * gamma).min(self.attraction_max_n);
         let denom = self.pole_width_m * (1.0 + chi);
         let kappa_y = chi * offset_y / denom;
         let kappa_z = chi * h / denom;
@@ -140,5 +149,17 @@ mod tests {
         // Separating fast: the skid does not pull.
         assert_eq!(m.force(0.0, -0.001, 10.0, 0.002).contact_n, 0.0);
         assert!(m.force(2000.0, -0.5, 0.0, -0.1).z_n.is_finite());
+    }
+
+    #[test]
+    fn the_iron_saturates_at_four_times_the_nominal_attraction() {
+        let v = VehicleParams::preset(VehiclePreset::Mg1);
+        let m = MagnetModel::new(&v);
+        let nominal = m.force(v.gamma_z0(), v.gap_z0_m, 0.0, 0.0).z_n;
+        let near_contact = m.force(v.voltage0_v() / (v.resistance_ohm * 1e-4), 1e-4, 0.0, 0.0);
+        assert!((near_contact.z_n / nominal - SATURATION_FACTOR).abs() < 1e-12);
+        // A few per cent off γ_z0 is untouched.
+        let f = m.force(1.05 * v.gamma_z0(), v.gap_z0_m, 0.0, 0.0).z_n;
+        assert!((f / nominal - 1.05f64.powi(2)).abs() < 1e-12);
     }
 }

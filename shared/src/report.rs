@@ -154,8 +154,11 @@ pub struct RunReport {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MemoryReport {
     pub rss_start_kb: u64,
-    /// After the first second of the loop: the baseline for growth.
+    /// After the first second of the loop.
     pub rss_after_first_second_kb: u64,
+    /// After the first minute: the baseline for growth (by then every shared-memory slot the
+    /// loop cycles through has been touched once).
+    pub rss_after_first_minute_kb: u64,
     pub rss_max_kb: u64,
     pub rss_end_kb: u64,
 }

@@ -32,7 +32,8 @@ fn ten_minutes_of_random_delays_and_drops_lose_no_period_and_no_memory() {
     let r = read_json(&out.join("report.json"));
     assert_eq!(r["loop"]["cycles"], 600_000, "a period was lost");
     let m = &r["memory"];
-    let base = m["rss_after_first_second_kb"].as_u64().unwrap();
+    // Growth after the first minute (the first minute touches every shared-memory slot once).
+    let base = m["rss_after_first_minute_kb"].as_u64().unwrap();
     let end = m["rss_end_kb"].as_u64().unwrap();
     let max = m["rss_max_kb"].as_u64().unwrap();
     eprintln!(

@@ -341,6 +341,9 @@ pub fn run<W: Write>(
     let rss_probe = rss_max.clone();
     let rss_first = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     let rss_first_probe = rss_first.clone();
+    let rss_minute = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let rss_minute_probe = rss_minute.clone();
+    let mut intervals = 0u32;
     let print_status = cfg.status;
     let on_interval: Option<OnInterval<Status>> = Some(Box::new(
         move |h: &Histograms, s: &Status| {
@@ -352,6 +355,10 @@ pub fn run<W: Write>(
                 std::sync::atomic::Ordering::Relaxed,
                 std::sync::atomic::Ordering::Relaxed,
             );
+            intervals += 1;
+            if intervals == 60 {
+                rss_minute_probe.store(rss, std::sync::atomic::Ordering::Relaxed);
+            }
             if !print_status {
                 return;
             }
@@ -605,6 +612,7 @@ pub fn run<W: Write>(
     let memory = MemoryReport {
         rss_start_kb,
         rss_after_first_second_kb: rss_first.load(std::sync::atomic::Ordering::Relaxed),
+        rss_after_first_minute_kb: rss_minute.load(std::sync::atomic::Ordering::Relaxed),
         rss_max_kb: rss_max.load(std::sync::atomic::Ordering::Relaxed),
         rss_end_kb: rss_kb(),
     };
