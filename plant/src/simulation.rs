@@ -25,6 +25,8 @@ use maglev_shared::scenario::VehicleKind;
 pub const TOLERANCE_N: f64 = 1.0e-3;
 /// Iterations allowed per step before the step is counted as unconverged.
 pub const MAX_ITERATIONS: u32 = 50;
+/// Under-relaxation of the force iteration while a skid touches the rail.
+const CONTACT_RELAXATION: f64 = 0.3;
 
 /// Per-magnet state at the end of the last step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -333,7 +335,19 @@ impl Simulation {
                     .force(m.gamma, m.gap_z_m, m.gap_z_rate, m.offset_y_m);
                 unbalance_sq +=
                     (m.force.z_n - force[i].z_n).powi(2) + (m.force.y_n - force[i].y_n).powi(2);
-                force[i] = m.force;
+            }
+            // On the skids the contact stiffness makes the plain fixed-point map expansive (for
+            // MG-2's light pitch mode by a factor of ~2): relax it then. Flying, the map contracts
+            // by ~1e-5 and the forces are taken as they are.
+            let on_skids = self.trial[..k].iter().any(|m| m.force.contact_n > 0.0);
+            for (f, m) in force[..k].iter_mut().zip(&self.trial) {
+                if on_skids {
+                    f.z_n += CONTACT_RELAXATION * (m.force.z_n - f.z_n);
+                    f.y_n += CONTACT_RELAXATION * (m.force.y_n - f.y_n);
+                    f.contact_n = m.force.contact_n;
+                } else {
+                    *f = m.force;
+                }
             }
             report.iterations = iteration;
             report.residual_n = unbalance_sq.sqrt();
