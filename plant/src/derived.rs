@@ -138,7 +138,11 @@ impl DerivedParams {
             Kp: c.kp,
             Ki: c.ki,
             lqr_gain: [g1, g2],
-            lqr_gain_closed_form: [psi, (2.0 * v.total_mass_kg() * psi).sqrt()],
+            lqr_gain_closed_form: {
+                let (c1, c2) =
+                    maglev_controller::lqr::LateralLqr::closed_form_gains(v.total_mass_kg(), psi);
+                [c1, c2]
+            },
             vertical_loop_poles: as_pairs(&poles),
             pitch_ratio: rho,
             pitch_loop_poles: as_pairs(&poles_for(rho)),

@@ -7,6 +7,24 @@ use std::time::{Duration, Instant};
 
 const LIMIT: Duration = Duration::from_secs(60);
 
+/// A 1 s real-time run over 2 spans with run id `id`, to completion.
+fn short_run(id: &str, out: &std::path::Path) -> std::process::Output {
+    let mut cmd = plant();
+    cmd.args([
+        "run",
+        "--spans",
+        "2",
+        "--duration",
+        "1",
+        "--quiet",
+        "--run-id",
+        id,
+        "--out",
+    ])
+    .arg(out);
+    run_with_watchdog(cmd, LIMIT)
+}
+
 /// Starts a 4-span real-time run with run id `id` and returns once its loop is under way.
 fn start_long_run(id: &str, out: &std::path::Path) -> std::process::Child {
     let mut cmd = plant();
@@ -99,21 +117,7 @@ fn a_run_id_in_use_is_refused_and_ctrl_c_still_writes_the_report() {
     let dir = scratch("inuse");
     let id = run_id("inuse");
     let first = start_long_run(&id, &dir.join("first"));
-    let mut second = plant();
-    second
-        .args([
-            "run",
-            "--spans",
-            "2",
-            "--duration",
-            "1",
-            "--quiet",
-            "--run-id",
-            &id,
-            "--out",
-        ])
-        .arg(dir.join("second"));
-    let o = run_with_watchdog(second, LIMIT);
+    let o = short_run(&id, &dir.join("second"));
     assert!(
         !o.status.success(),
         "a second run with the same id was accepted"
@@ -150,21 +154,7 @@ fn a_run_after_a_killed_run_starts_cleanly() {
         "the controller of a killed plant is still running"
     );
     // Same run id again: its stale shared memory must not block the new run.
-    let mut again = plant();
-    again
-        .args([
-            "run",
-            "--spans",
-            "2",
-            "--duration",
-            "1",
-            "--quiet",
-            "--run-id",
-            &id,
-            "--out",
-        ])
-        .arg(dir.join("again"));
-    let o = run_with_watchdog(again, LIMIT);
+    let o = short_run(&id, &dir.join("again"));
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         read_json(&dir.join("again/report.json"))["ended"],
