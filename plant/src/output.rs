@@ -50,7 +50,8 @@ impl RunDir {
     pub fn timeseries_writer(&self) -> Result<BufWriter<File>> {
         let p = self.path("timeseries.csv.partial");
         let f = File::create(&p).with_context(|| format!("cannot create {}", p.display()))?;
-        Ok(BufWriter::with_capacity(1 << 20, f))
+        // 64 kB: the real-time run hands it 64 kB chunks, which then go straight to the file.
+        Ok(BufWriter::with_capacity(64 << 10, f))
     }
 
     pub fn finish_timeseries(&self, mut w: BufWriter<File>) -> Result<()> {

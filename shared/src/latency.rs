@@ -5,8 +5,8 @@
 //! (readable by HdrHistogram's own tools) and returns them for reuse, so nothing is allocated or
 //! serialised on the real-time path.
 
+use crate::hlog::ReusedDeflateSerializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
-use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -219,8 +219,9 @@ impl<C: Copy + Send + 'static> LatencyRecorder<C> {
         if let Some(tx) = self.to_writer.take() {
             let start = Duration::from_nanos(self.interval_start_ns - self.log_start_ns);
             let length = Duration::from_nanos(now_ns.saturating_sub(self.interval_start_ns));
-            let last = std::mem::take(&mut self.interval);
-            let _ = tx.send((start, length, last, counters));
+            // Moved, not swapped for a fresh set: a fresh set would be a megabyte of new
+            // histograms allocated at the very end of the run.
+            let _ = tx.send((start, length, self.interval, counters));
         }
         if let Some(h) = self.writer.take() {
             h.join().expect("latency log writer panicked")?;
@@ -235,42 +236,35 @@ fn write_log<C>(
     intervals: Receiver<Interval<C>>,
     spares: SyncSender<Box<Histograms>>,
 ) -> std::io::Result<()> {
-    use std::io::Write;
-    let mut serializer = V2DeflateSerializer::new();
-    let mut buffer = Vec::new();
-    {
-        let mut log = IntervalLogWriterBuilder::new()
-            .add_comment("maglev-hil loop latency, values in nanoseconds")
-            .with_start_time(std::time::SystemTime::now())
-            .begin_log_with(&mut buffer, &mut serializer)?;
-        let _ = log.write_comment(
-            "tags: round_trip plant_to_controller controller_compute controller_to_plant wakeup_late",
-        );
-    }
-    if let Some(f) = file.as_mut() {
-        f.write_all(&buffer)?;
-    }
+    crate::rt::lower_this_thread();
+    // One log writer and one serializer for the whole run: their buffers reach their size in the
+    // first intervals and are reused after that. The file is unbuffered, so every interval is
+    // on disk (for `tail -f`, or a plant that is killed) as soon as it is written.
+    let mut serializer = ReusedDeflateSerializer::default();
+    let mut log = match file.as_mut() {
+        Some(f) => Some(
+            IntervalLogWriterBuilder::new()
+                .add_comment("maglev-hil loop latency, values in nanoseconds")
+                .add_comment(
+                    "tags: round_trip plant_to_controller controller_compute controller_to_plant wakeup_late",
+                )
+                .with_start_time(std::time::SystemTime::now())
+                .begin_log_with(f, &mut serializer)?,
+        ),
+        None => None,
+    };
     for (start, length, mut h, counters) in intervals {
-        if let Some(f) = file.as_mut() {
-            buffer.clear();
-            {
-                let mut log =
-                    IntervalLogWriterBuilder::new().begin_log_with(&mut buffer, &mut serializer)?;
-                for m in METRICS {
-                    log.write_histogram(h.get(m), start, length, Tag::new(m.tag()))
-                        .map_err(|e| std::io::Error::other(format!("{e:?}")))?;
-                }
+        if let Some(log) = log.as_mut() {
+            for m in METRICS {
+                log.write_histogram(h.get(m), start, length, Tag::new(m.tag()))
+                    .map_err(|e| std::io::Error::other(format!("{e:?}")))?;
             }
-            f.write_all(&buffer)?;
         }
         if let Some(cb) = on_interval.as_mut() {
             cb(&h, &counters);
         }
         h.reset();
         let _ = spares.try_send(h);
-    }
-    if let Some(f) = file.as_mut() {
-        f.flush()?;
     }
     Ok(())
 }

@@ -17,6 +17,7 @@
 pub mod clock;
 pub mod contract;
 pub mod faults;
+pub mod hlog;
 pub mod ipc;
 pub mod latency;
 pub mod messages;

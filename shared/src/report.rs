@@ -83,6 +83,10 @@ pub struct LoopReport {
     pub controller_restarts: u64,
     /// Whole periods skipped because the plant fell more than a period behind its schedule.
     pub overruns: u64,
+    /// Times the loop waited for the time-history writer to hand a buffer back (a disk seconds
+    /// behind); 0 normally.
+    #[serde(default)]
+    pub timeseries_waits: u64,
     /// The plant's own step budget assumed for the default deadline.
     pub step_budget_ns: u64,
     /// Periods in which the last command was held, the plant's backup law ruled, or the
@@ -119,10 +123,11 @@ pub struct FaultRecord {
     pub kind: String,
     /// The schedule entry (`kill@5`), or null for trouble nobody injected.
     pub injected: Option<String>,
-    /// Wall-clock latency of detection from injection (ns); for a restart, from the new
-    /// process's start to its first applied command.
+    /// Simulated times of injection, detection (s).
     pub injected_at_s: Option<f64>,
     pub detected_at_s: Option<f64>,
+    /// Wall-clock latency of detection from injection (ns); for a restart, from the new
+    /// process's start to its first applied command.
     pub detection_latency_ns: Option<u64>,
     /// Periods from injection to detection.
     pub detection_periods: Option<u64>,
@@ -161,4 +166,31 @@ pub struct MemoryReport {
     pub rss_after_first_minute_kb: u64,
     pub rss_max_kb: u64,
     pub rss_end_kb: u64,
+    /// At the end of every minute of the loop: a soak's growth, minute by minute.
+    #[serde(default)]
+    pub rss_per_minute_kb: Vec<u64>,
+    /// The controller process of the moment, sampled with the plant (0 while none is running).
+    #[serde(default)]
+    pub controller_rss_max_kb: u64,
+    #[serde(default)]
+    pub controller_rss_per_minute_kb: Vec<u64>,
+}
+
+impl MemoryReport {
+    /// Takes the sample at the end of the loop's `second`-th second (1-based).
+    pub fn sample(&mut self, rss_kb: u64, controller_rss_kb: Option<u64>, second: u32) {
+        self.rss_max_kb = self.rss_max_kb.max(rss_kb);
+        let controller = controller_rss_kb.unwrap_or(0);
+        self.controller_rss_max_kb = self.controller_rss_max_kb.max(controller);
+        if second == 1 {
+            self.rss_after_first_second_kb = rss_kb;
+        }
+        if second.is_multiple_of(60) {
+            if second == 60 {
+                self.rss_after_first_minute_kb = rss_kb;
+            }
+            self.rss_per_minute_kb.push(rss_kb);
+            self.controller_rss_per_minute_kb.push(controller);
+        }
+    }
 }

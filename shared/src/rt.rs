@@ -90,6 +90,18 @@ extern "C" fn on_stop_signal(_: libc::c_int) {
     STOP.store(true, std::sync::atomic::Ordering::Relaxed);
 }
 
+/// Makes the calling thread the least favoured of normal threads (the default scheduler even if
+/// it inherited SCHED_FIFO, nice 19), so a helper thread on the loop's core (a log writer) runs
+/// in the loop's idle time instead of delaying it. Best effort: if refused, nothing changes.
+pub fn lower_this_thread() {
+    let normal = libc::sched_param { sched_priority: 0 };
+    // SAFETY: on Linux both calls with pid/who = 0 act on the calling thread only.
+    unsafe {
+        libc::sched_setscheduler(0, libc::SCHED_OTHER, &normal);
+        libc::setpriority(libc::PRIO_PROCESS, 0, 19);
+    }
+}
+
 /// Turns SIGINT and SIGTERM into a flag the loop polls, so a stop still ends the run cleanly
 /// (report written, peer told, shared memory released).
 pub fn install_stop_handler() {

@@ -67,7 +67,14 @@ fn a_short_realtime_run_completes_with_a_sane_report() {
         assert_eq!(p["plant_core"], 0);
         assert_eq!(p["controller_core"], 1);
         assert!(!process_alive(ctl_pid), "the controller outlived the plant");
-        assert_eq!(r["faults"], serde_json::json!([]));
+        // Nothing was injected. A VM that stops the plant for a millisecond makes the loop
+        // count a stall nobody injected (10 misses at 10 kHz): that is reported, as it should
+        // be, and it must have ended.
+        for f in r["faults"].as_array().unwrap() {
+            assert!(f["injected"].is_null(), "{f}");
+            assert_eq!(f["kind"], "controller_stalled", "{f}");
+            assert!(f["recovered_at_s"].is_f64(), "{f}");
+        }
         for key in ["a_v_max", "a_l_max", "gap_z_min", "gap_z_max", "contact"] {
             assert!(r["vehicle"].get(key).is_some(), "vehicle.{key} missing");
         }

@@ -51,6 +51,25 @@ pub struct FaultPlan {
     spontaneous: Option<Entry>,
 }
 
+/// Whether a fault of this kind produces this event.
+fn explains(fault: &Fault, event: Event) -> bool {
+    matches!(
+        (fault, event),
+        (Fault::Delay { .. }, Event::LateReply | Event::Miss)
+            | (Fault::Drop { .. }, Event::Miss)
+            | (
+                Fault::Stall { .. },
+                Event::Miss | Event::LateReply | Event::Stalled
+            )
+            | (
+                Fault::Kill { .. },
+                Event::Miss | Event::Lost | Event::Stalled
+            )
+            | (Fault::Corrupt { .. }, Event::Rejected)
+            | (Fault::Restart { .. }, Event::Applied)
+    )
+}
+
 impl FaultPlan {
     pub fn new(faults: &[Fault], period_s: f64) -> Self {
         let seq = |t: f64| (t / period_s).round() as u64;
@@ -121,9 +140,11 @@ impl FaultPlan {
         self.entries[i].injected_ns = Some(now_ns);
     }
 
-    /// The entry an event at `seq` belongs to: the latest-starting fault whose window (plus its
-    /// aftermath until recovery) covers it.
+    /// The entry an event at `seq` belongs to: among the faults whose window (plus its aftermath
+    /// until recovery) covers it, one whose kind explains the event (a late reply is a delay's
+    /// doing even inside a drop window), then the latest-starting.
     fn culprit(&mut self, seq: u64, event: Event) -> Option<&mut Entry> {
+        let rank = |e: &Entry| (explains(&e.fault, event), e.start_seq);
         let mut best: Option<usize> = None;
         for (i, e) in self.entries.iter().enumerate() {
             if seq < e.start_seq {
@@ -138,7 +159,7 @@ impl FaultPlan {
                 && (seq < e.end_seq
                     || e.detected_seq.is_some()
                     || matches!(e.fault, Fault::Restart { .. }));
-            if relevant && open && best.is_none_or(|b| self.entries[b].start_seq <= e.start_seq) {
+            if relevant && open && best.is_none_or(|b| rank(&self.entries[b]) <= rank(e)) {
                 best = Some(i);
             }
         }
@@ -348,6 +369,18 @@ mod tests {
         assert_eq!(r.kind, "rejected_commands");
         assert_eq!(r.events, 2);
         assert_eq!(r.recovered_at_s, Some(2.0));
+    }
+
+    #[test]
+    fn overlapping_windows_give_each_event_to_the_fault_that_explains_it() {
+        // The soak's pair: late replies are the delay's, dropped replies the drop's.
+        let mut p = plan(&["delay@1-2:50us-800us", "drop@1-2:0.01"]);
+        p.event(Event::LateReply, 1100, 1.1, 0);
+        p.event(Event::Miss, 1200, 1.2, 0);
+        p.event(Event::Rejected, 1300, 1.3, 0);
+        let r = p.records();
+        assert_eq!((r[0].kind.as_str(), r[0].events), ("late_replies", 1));
+        assert_eq!((r[1].kind.as_str(), r[1].events), ("dropped_replies", 2));
     }
 
     #[test]

@@ -4,4 +4,5 @@
 pub mod faults;
 pub mod link;
 pub mod realtime;
+pub mod spool;
 pub mod supervisor;

@@ -8,6 +8,7 @@
 
 use super::faults::{Action, Event, FaultPlan};
 use super::link::{Handshake, LinkError, PlantLink};
+use super::spool::Spool;
 use super::supervisor::{ControllerProcess, ControllerSpec, SupervisorError, SupervisorThread};
 use crate::model::Model;
 use crate::observe::CarReading;
@@ -242,10 +243,15 @@ fn attach(
 
 /// Resident memory of this process (kB).
 fn rss_kb() -> u64 {
-    std::fs::read_to_string("/proc/self/statm")
+    rss_kb_of("/proc/self/statm").unwrap_or(0)
+}
+
+/// Resident memory (kB) from a `/proc/<pid>/statm`; None if the process is gone.
+fn rss_kb_of(statm: &str) -> Option<u64> {
+    std::fs::read_to_string(statm)
         .ok()
         .and_then(|s| s.split_whitespace().nth(1)?.parse::<u64>().ok())
-        .map_or(0, |pages| pages * 4)
+        .map(|pages| pages * 4)
 }
 
 /// Which command rules a period.
@@ -272,8 +278,9 @@ struct ControllerState {
     pending_restart: Option<usize>,
 }
 
-/// Runs the scenario over IPC. The time history goes to `csv` (every `every`-th period).
-pub fn run<W: Write>(
+/// Runs the scenario over IPC. The time history goes to `csv` (every `every`-th period), written
+/// by a thread of its own ([`Spool`]).
+pub fn run<W: Write + Send + 'static>(
     model: Model,
     cfg: &RunConfig,
     run_id: RunId,
@@ -324,7 +331,8 @@ pub fn run<W: Write>(
     let controller_pid = first_pid;
 
     let mut sim = Simulation::new(model);
-    let mut observer = Observer::new(&sim, csv, every)?;
+    let spool = csv.map(Spool::new).transpose()?;
+    let mut observer = Observer::new(&sim, spool, every)?;
     let mut sample = StateSample::default();
     // The plant-side backup law runs in the shadow of the controller, on the same samples.
     let mut backup = maglev_controller::ControlLaw::new(&setup)?;
@@ -337,27 +345,24 @@ pub fn run<W: Write>(
         magnets: magnets as u32,
         ..Command::default()
     };
-    let rss_max = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(rss_start_kb));
-    let rss_probe = rss_max.clone();
-    let rss_first = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
-    let rss_first_probe = rss_first.clone();
-    let rss_minute = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
-    let rss_minute_probe = rss_minute.clone();
+    let memory = std::sync::Arc::new(std::sync::Mutex::new(MemoryReport {
+        rss_start_kb,
+        rss_max_kb: rss_start_kb,
+        ..MemoryReport::default()
+    }));
+    let memory_probe = memory.clone();
+    // The controller of the moment (a restart changes it), for its memory in the same samples.
+    let current_controller = std::sync::Arc::new(std::sync::atomic::AtomicU32::new(first_pid));
+    let controller_probe = current_controller.clone();
     let mut intervals = 0u32;
     let print_status = cfg.status;
     let on_interval: Option<OnInterval<Status>> = Some(Box::new(
         move |h: &Histograms, s: &Status| {
-            let rss = rss_kb();
-            rss_probe.fetch_max(rss, std::sync::atomic::Ordering::Relaxed);
-            let _ = rss_first_probe.compare_exchange(
-                0,
-                rss,
-                std::sync::atomic::Ordering::Relaxed,
-                std::sync::atomic::Ordering::Relaxed,
-            );
             intervals += 1;
-            if intervals == 60 {
-                rss_minute_probe.store(rss, std::sync::atomic::Ordering::Relaxed);
+            if let Ok(mut m) = memory_probe.lock() {
+                let pid = controller_probe.load(std::sync::atomic::Ordering::Relaxed);
+                let controller = rss_kb_of(&format!("/proc/{pid}/statm"));
+                m.sample(rss_kb(), controller, intervals);
             }
             if !print_status {
                 return;
@@ -465,6 +470,7 @@ pub fn run<W: Write>(
                     lp.controller_restarts += 1;
                 }
                 ctl.pid = Some(pid as u32);
+                current_controller.store(pid as u32, std::sync::atomic::Ordering::Relaxed);
             }
             _ => {}
         }
@@ -608,13 +614,17 @@ pub fn run<W: Write>(
     lp.wakeup_late_ns = totals.percentiles(Metric::WakeupLate);
     lp.plant_step_ns = Percentiles::of(&step_cost);
     let duration_s = sim.time_s();
-    let (summary, csv) = observer.finish(&sim);
+    let (summary, spool) = observer.finish(&sim);
+    let csv = match spool {
+        Some(s) => {
+            lp.timeseries_waits = s.waits;
+            Some(s.finish()?)
+        }
+        None => None,
+    };
     let memory = MemoryReport {
-        rss_start_kb,
-        rss_after_first_second_kb: rss_first.load(std::sync::atomic::Ordering::Relaxed),
-        rss_after_first_minute_kb: rss_minute.load(std::sync::atomic::Ordering::Relaxed),
-        rss_max_kb: rss_max.load(std::sync::atomic::Ordering::Relaxed),
         rss_end_kb: rss_kb(),
+        ..memory.lock().map(|m| m.clone()).unwrap_or_default()
     };
     let report = RunReport {
         run_id: run_id.to_string(),
