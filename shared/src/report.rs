@@ -194,3 +194,23 @@ impl MemoryReport {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn memory_samples_keep_the_max_the_baselines_and_one_value_a_minute() {
+        let mut m = MemoryReport::default();
+        for s in 1..=150u32 {
+            let plant = 1000 + u64::from(s == 70) * 500;
+            m.sample(plant, (s != 100).then_some(200 + u64::from(s)), s);
+        }
+        assert_eq!(m.rss_after_first_second_kb, 1000);
+        assert_eq!(m.rss_after_first_minute_kb, 1000);
+        assert_eq!(m.rss_max_kb, 1500);
+        assert_eq!(m.rss_per_minute_kb, [1000, 1000]);
+        assert_eq!(m.controller_rss_per_minute_kb, [260, 320]);
+        assert_eq!(m.controller_rss_max_kb, 350);
+    }
+}
