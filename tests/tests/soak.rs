@@ -40,12 +40,7 @@ fn ten_minutes_of_random_delays_and_drops_lose_no_period_and_no_memory() {
     let base = m["rss_after_first_minute_kb"].as_u64().unwrap();
     let end = m["rss_end_kb"].as_u64().unwrap();
     let max = m["rss_max_kb"].as_u64().unwrap();
-    let minutes: Vec<u64> = m["rss_per_minute_kb"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_u64().unwrap())
-        .collect();
+    let minutes = per_minute(&m["rss_per_minute_kb"]);
     eprintln!(
         "soak: rss after 1 min {base} kB, per minute {minutes:?} kB, max {max} kB, end {end} kB"
     );
@@ -59,12 +54,7 @@ fn ten_minutes_of_random_delays_and_drops_lose_no_period_and_no_memory() {
         "resident memory grew from {base} kB to {max} kB (per minute: {minutes:?})"
     );
     // The controller too (one process the whole run: nothing restarts it).
-    let c: Vec<u64> = m["controller_rss_per_minute_kb"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_u64().unwrap())
-        .collect();
+    let c = per_minute(&m["controller_rss_per_minute_kb"]);
     let c_max = m["controller_rss_max_kb"].as_u64().unwrap();
     eprintln!("soak: controller rss per minute {c:?} kB, max {c_max} kB");
     assert!(c[0] > 0, "the controller's memory was not sampled");
@@ -81,4 +71,13 @@ fn ten_minutes_of_random_delays_and_drops_lose_no_period_and_no_memory() {
         .collect();
     assert_eq!(fault_kinds, ["late_replies", "dropped_replies"]);
     assert!(r["loop"]["late_replies"].as_u64().unwrap() > 0);
+}
+
+/// One of `report.json → memory`'s per-minute series (kB).
+fn per_minute(v: &serde_json::Value) -> Vec<u64> {
+    v.as_array()
+        .expect("a per-minute series")
+        .iter()
+        .map(|x| x.as_u64().expect("kB"))
+        .collect()
 }
