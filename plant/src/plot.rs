@@ -5,9 +5,11 @@
 //! [`Reference`] lines; vertical [`Marker`] lines (events such as "fault injected") run
 //! through every panel and are labelled above the top one.
 //!
-//! ```ignore
+//! ```
 //! use maglev_plant::plot::{Chart, Panel, Series};
+//! # fn main() -> std::io::Result<()> {
 //! let t: Vec<f64> = (0..1000).map(|i| i as f64 * 1e-3).collect();
+//! let path = std::env::temp_dir().join(format!("maglev-doc-gap-{}.svg", std::process::id()));
 //! Chart::new("Fig. 3 — gap after a coil fault", "time t [s]")
 //!     .panel(
 //!         Panel::new("gap [mm]")
@@ -15,7 +17,10 @@
 //!             .reference(0.0, "gap closed"),
 //!     )
 //!     .marker(0.2, "fault injected")
-//!     .write(std::path::Path::new("gap.svg"))?;
+//!     .write(&path)?;
+//! # assert!(std::fs::read_to_string(&path)?.starts_with("<svg"));
+//! # std::fs::remove_file(&path)
+//! # }
 //! ```
 //!
 //! Rendering rules:
