@@ -1,6 +1,6 @@
 //! The interval log's histogram encoding: HdrHistogram's V2 compressed format, byte for byte what
 //! `V2DeflateSerializer` writes, but through one deflate stream and buffers reused for the whole
-//! run. (`V2DeflateSerializer` builds a fresh ~300 kB compressor per histogram; five a second,
+//! run. (`V2DeflateSerializer` builds a fresh deflate compressor per histogram; five a second,
 //! for hours, that churn is what grew a long run's resident memory.)
 
 use flate2::{Compress, Compression, FlushCompress, Status};

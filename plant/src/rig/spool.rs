@@ -82,14 +82,21 @@ impl<W: Write + Send + 'static> Spool<W> {
         }
     }
 
-    /// The writer thread has stopped: its error, the reason the loop cannot go on recording.
-    fn writer_error(&mut self) -> io::Error {
+    /// Closes the channel and waits for the writer: the output, or why the writer stopped.
+    fn join(&mut self) -> io::Result<W> {
         self.to_writer = None;
         match self.writer.take().map(JoinHandle::join) {
-            Some(Ok(Err(e))) => e,
-            Some(Err(_)) => io::Error::other("the time-history writer panicked"),
-            _ => io::Error::other("the time-history writer stopped"),
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(io::Error::other("the time-history writer panicked")),
+            None => Err(io::Error::other("the time-history writer stopped")),
         }
+    }
+
+    /// The writer thread has stopped: its error, the reason the loop cannot go on recording.
+    fn writer_error(&mut self) -> io::Error {
+        self.join()
+            .err()
+            .unwrap_or_else(|| io::Error::other("the time-history writer stopped"))
     }
 
     /// Ships what is left, waits for the writer and returns the output, flushed.
@@ -97,12 +104,7 @@ impl<W: Write + Send + 'static> Spool<W> {
         if !self.chunk.is_empty() {
             self.ship()?;
         }
-        self.to_writer = None;
-        match self.writer.take().map(JoinHandle::join) {
-            Some(Ok(r)) => r,
-            Some(Err(_)) => Err(io::Error::other("the time-history writer panicked")),
-            None => Err(io::Error::other("the time-history writer stopped")),
-        }
+        self.join()
     }
 }
 
