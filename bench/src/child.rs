@@ -15,7 +15,7 @@ pub struct Bins {
 }
 
 pub const BUILD_HINT: &str =
-    "cargo build --release -p maglev-bench -p maglev-plant -p maglev-controller";
+    "cargo build --release -p maglev-bench -p maglev-plant-app -p maglev-controller";
 
 impl Bins {
     /// `maglev-plant` and `maglev-controller` beside this binary; a clear error if missing.

@@ -1,7 +1,7 @@
 //! The step-cost figure (`maglev_plant::plot`) and the linearity check behind it.
 
 use crate::step_cost::StepCost;
-use maglev_plant::plot::{Chart, Panel, Series};
+use maglev_plant_app::plot::{Chart, Panel, Series};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;

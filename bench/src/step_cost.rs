@@ -4,10 +4,8 @@
 //! law in the loop) and times every step with the monotonic clock; the law's own cost is timed
 //! apart. Cases are interleaved round by round so that machine drift hits all alike.
 
+use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
-use maglev_plant::offline;
-use maglev_plant::simulation::Simulation;
-use maglev_shared::messages::{Command, StateSample};
 use maglev_shared::scenario::{Scenario, VehicleKind};
 use serde::Serialize;
 use std::time::Instant;
@@ -43,10 +41,7 @@ pub struct StepCost {
 
 struct Runner {
     case: Case,
-    sim: Simulation,
-    law: maglev_controller::ControlLaw,
-    sample: StateSample,
-    cmd: Command,
+    lp: ClosedLoop,
     step_ns: Vec<u64>,
     law_ns: u64,
     window_start: f64,
@@ -61,14 +56,9 @@ impl Runner {
             spans: case.spans,
             ..Scenario::default()
         };
-        let model = Model::build(&scenario)?;
-        let law = offline::control_law(&model)?.expect("MG-2 is controlled");
         Ok(Self {
             case,
-            sim: Simulation::new(model),
-            law,
-            sample: StateSample::default(),
-            cmd: Command::default(),
+            lp: ClosedLoop::new(Model::build(&scenario)?)?,
             step_ns: Vec::new(),
             law_ns: 0,
             window_start: 0.0,
@@ -78,7 +68,7 @@ impl Runner {
     /// Runs `n` periods, restarting the crossing when it ends.
     fn run(&mut self, n: usize) -> anyhow::Result<()> {
         for _ in 0..n {
-            if self.sim.finished() {
+            if self.lp.finished() {
                 *self = Runner {
                     step_ns: std::mem::take(&mut self.step_ns),
                     law_ns: self.law_ns,
@@ -87,10 +77,9 @@ impl Runner {
                 };
             }
             let t0 = Instant::now();
-            self.sim.sample(&mut self.sample);
-            self.law.update(&self.sample, &mut self.cmd);
+            self.lp.control();
             let t1 = Instant::now();
-            self.sim.step(&self.cmd);
+            self.lp.step();
             let t2 = Instant::now();
             self.law_ns += (t1 - t0).as_nanos() as u64;
             self.step_ns.push((t2 - t1).as_nanos() as u64);
@@ -131,7 +120,7 @@ pub fn measure(
         .map(|&c| Runner::new(c))
         .collect::<anyhow::Result<Vec<_>>>()?;
     for r in runners.iter_mut() {
-        let total = r.sim.model().steps as f64;
+        let total = r.lp.sim().model().steps as f64;
         let warm =
             ((late * total) as usize).clamp(2000, (total as usize).saturating_sub(steps).max(2000));
         r.run(warm)?;

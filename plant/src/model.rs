@@ -1,17 +1,20 @@
 //! Turning a [`Scenario`] into the immutable inputs of a simulation: parameters, the scaled
-//! ground motion and the sampled rail profile. All file reading and validation happens here,
-//! before anything runs, so a bad input fails fast with a message that names it.
+//! ground motion and the sampled rail profile. Everything is validated here, before anything
+//! runs, so a bad input fails fast with a message that names it. A record named by the scenario
+//! is read by the caller (the app) and handed in: the library reads no files.
 
-use crate::excitation::ground_motion::{self, GroundMotion, GroundMotionError, RecordError};
+use crate::excitation::ground_motion::{GroundMotion, GroundMotionError};
 use crate::excitation::irregularity::{Irregularity, IrregularityError, IrregularityParams};
+use crate::excitation::record::{self, Record};
+use maglev_controller::{ControlLaw, LawError};
+use maglev_shared::messages::ControllerSetup;
 use maglev_shared::params::{
     ControlParams, GuidewayParams, ParamError, VehicleParams, VehiclePreset,
 };
 use maglev_shared::scenario::{Scenario, ScenarioError, VehicleKind, EMBEDDED_RECORD};
-use std::path::Path;
 
 /// Everything a run needs, resolved and checked.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Model {
     pub scenario: Scenario,
     pub guideway: GuidewayParams,
@@ -33,8 +36,8 @@ pub enum ModelError {
     Scenario(#[from] ScenarioError),
     #[error(transparent)]
     Params(#[from] ParamError),
-    #[error(transparent)]
-    Record(#[from] RecordError),
+    #[error("the scenario names the record file {0}: read it and build with Model::with_record")]
+    RecordNotGiven(String),
     #[error("ground motion: {0}")]
     Ground(#[from] GroundMotionError),
     #[error("rail irregularity: {0}")]
@@ -52,8 +55,20 @@ pub enum ModelError {
 const STEP_LIMIT: u64 = 1_000_000_000;
 
 impl Model {
-    /// Builds the model; relative record paths are taken from the working directory.
+    /// Builds the model of a scenario that uses the embedded record (or no seismic input).
     pub fn build(scenario: &Scenario) -> Result<Self, ModelError> {
+        if scenario.seismic && scenario.ground_motion != EMBEDDED_RECORD {
+            return Err(ModelError::RecordNotGiven(scenario.ground_motion.clone()));
+        }
+        Self::assemble(scenario, None)
+    }
+
+    /// Builds the model with the record the scenario's `ground_motion` names, already parsed.
+    pub fn with_record(scenario: &Scenario, record: &Record) -> Result<Self, ModelError> {
+        Self::assemble(scenario, Some(record))
+    }
+
+    fn assemble(scenario: &Scenario, given: Option<&Record>) -> Result<Self, ModelError> {
         scenario.validate()?;
         let mut guideway = GuidewayParams::paper();
         guideway.spans = scenario.spans;
@@ -92,12 +107,15 @@ impl Model {
         }
 
         let ground = if scenario.seismic {
-            let record = if scenario.ground_motion == EMBEDDED_RECORD {
-                ground_motion::embedded_chichi()
-            } else {
-                ground_motion::read_record(Path::new(&scenario.ground_motion))?
+            let embedded;
+            let record = match given {
+                Some(r) => r,
+                None => {
+                    embedded = record::embedded_chichi();
+                    &embedded
+                }
             };
-            GroundMotion::new(&record, scenario.pga_gal / 100.0)?
+            GroundMotion::new(record, scenario.pga_gal / 100.0)?
         } else {
             GroundMotion::none()
         };
@@ -129,6 +147,21 @@ impl Model {
 
     pub fn kind(&self) -> VehicleKind {
         self.scenario.vehicle
+    }
+
+    /// The controller's view of the model: what a controller is sent when it attaches.
+    pub fn controller_setup(&self) -> ControllerSetup {
+        ControllerSetup::new(&self.vehicle, &self.control, self.dt_s)
+    }
+
+    /// The control law of the model's vehicle, if it is controlled (mg1, mg2).
+    pub fn control_law(&self) -> Result<Option<ControlLaw>, LawError> {
+        match self.kind() {
+            VehicleKind::Mg1 | VehicleKind::Mg2 => {
+                Ok(Some(ControlLaw::new(&self.controller_setup())?))
+            }
+            VehicleKind::MovingForce | VehicleKind::None => Ok(None),
+        }
     }
 
     /// Position along the guideway of magnet k (0 = front) at time t: the front magnet enters

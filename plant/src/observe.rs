@@ -1,40 +1,12 @@
-//! Reading a simulation as it runs: the maxima of `summary.json` and the rows of
-//! `timeseries.csv`. Kept apart from the step so that the physics never depends on what is
-//! recorded.
+//! Reading a simulation as it runs: the maxima of `summary.json` and the rows of the time
+//! history (`timeseries.csv`, formatted by the app). Kept apart from the step so that the physics
+//! never depends on what is recorded.
 
 use crate::car::{LATERAL, PITCH, VERTICAL, YAW};
-use crate::simulation::Simulation;
+use crate::guideway::Midspan;
+use crate::simulation::{Simulation, StepReport};
 use maglev_shared::report::{SolverSummary, SpanSummary, Summary, VehicleSummary};
 use maglev_shared::scenario::VehicleKind;
-use std::io::{self, Write};
-
-/// The columns of `timeseries.csv`, documented in docs/OUTPUTS.md. Span columns follow, five
-/// per recorded span j: `span{j}_uz_mid_m, span{j}_az_mid_m_s2, span{j}_uy_mid_m,
-/// span{j}_uy_rel_mid_m, span{j}_ay_mid_m_s2`.
-pub const CAR_COLUMNS: &[&str] = &[
-    "t_s",
-    "x_front_m",
-    "u_lc_m",
-    "theta_z_rad",
-    "u_vc_m",
-    "theta_y_rad",
-    "a_lc_m_s2",
-    "a_vc_m_s2",
-    "a_l_m_s2",
-    "a_v_m_s2",
-    "gap_z_min_m",
-    "gap_z_max_m",
-    "offset_y_min_m",
-    "offset_y_max_m",
-    "voltage_mean_v",
-    "current_mean_a",
-    "lateral_force_n",
-    "yaw_moment_nm",
-    "contact",
-    "iterations",
-    "residual_n",
-    "ug_support1_m",
-];
 
 /// The instantaneous car quantities behind a row and the maxima.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -84,53 +56,60 @@ impl CarReading {
     }
 }
 
-/// Accumulates the summary and, optionally, writes the time history.
-pub struct Observer<W: Write> {
+/// One row of the time history: the car, its magnets' extremes, the solver, and the midspans of
+/// the recorded spans (in the scenario's `record_spans` order). Columns in docs/OUTPUTS.md.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TimeRow {
+    pub t_s: f64,
+    pub x_front_m: f64,
+    /// Car displacements u_lc, θ_z, u_vc, θ_y and the midpoint accelerations ü_lc, ü_vc.
+    pub car_u: [f64; 4],
+    pub a_lc_m_s2: f64,
+    pub a_vc_m_s2: f64,
+    /// Extremes over the magnets (NaN for a vehicle without magnets).
+    pub reading: CarReading,
+    pub lateral_force_n: f64,
+    pub yaw_moment_nm: f64,
+    pub step: StepReport,
+    /// Lateral ground displacement at the first support (m).
+    pub ug_support1_m: f64,
+    pub spans: Vec<Midspan>,
+}
+
+/// Accumulates the summary and, when asked, the time history's rows. Call
+/// [`Observer::observe`] once before the first step and after every step.
+pub struct Observer {
     vehicle: Option<VehicleSummary>,
     spans: Vec<SpanSummary>,
     solver: SolverSummary,
     iterations_total: u64,
     record_spans: Vec<usize>,
-    csv: Option<W>,
-    every: u64,
-    line: String,
+    /// Every how many steps a row is taken, if rows are taken.
+    every: Option<u64>,
+    row: TimeRow,
 }
 
-impl<W: Write> Observer<W> {
-    /// `csv`: where to write `timeseries.csv` (every `every`-th step), or `None`.
-    pub fn new(sim: &Simulation, csv: Option<W>, every: u64) -> io::Result<Self> {
-        let spans = sim.model().guideway.spans;
-        let mut obs = Self {
+impl Observer {
+    /// `every`: take a time-history row every so many steps, or never.
+    pub fn new(sim: &Simulation, every: Option<u64>) -> Self {
+        let record_spans = sim.model().scenario.record_spans.clone();
+        Self {
             vehicle: None,
-            spans: vec![SpanSummary::default(); spans],
+            spans: vec![SpanSummary::default(); sim.model().guideway.spans],
             solver: SolverSummary::default(),
             iterations_total: 0,
-            record_spans: sim.model().scenario.record_spans.clone(),
-            csv,
-            every: every.max(1),
-            line: String::with_capacity(1024),
-        };
-        if let Some(w) = obs.csv.as_mut() {
-            let mut header = CAR_COLUMNS.join(",");
-            for j in &obs.record_spans {
-                for q in [
-                    "uz_mid_m",
-                    "az_mid_m_s2",
-                    "uy_mid_m",
-                    "uy_rel_mid_m",
-                    "ay_mid_m_s2",
-                ] {
-                    header.push_str(&format!(",span{j}_{q}"));
-                }
-            }
-            writeln!(w, "{header}")?;
+            row: TimeRow {
+                spans: vec![Midspan::default(); record_spans.len()],
+                ..TimeRow::default()
+            },
+            record_spans,
+            every: every.map(|n| n.max(1)),
         }
-        obs.observe(sim)?;
-        Ok(obs)
     }
 
-    /// Reads the simulation after a step (and once at the start).
-    pub fn observe(&mut self, sim: &Simulation) -> io::Result<()> {
+    /// Reads the simulation after a step (and once at the start); returns the time-history row
+    /// when one is due.
+    pub fn observe(&mut self, sim: &Simulation) -> Option<&TimeRow> {
         let step = sim.last_step();
         if sim.step_index() > 0 {
             self.solver.steps += 1;
@@ -168,73 +147,48 @@ impl<W: Write> Observer<W> {
             s.uy_rel_mid_max = s.uy_rel_mid_max.max(m.uy_rel.abs());
             s.ay_mid_max = s.ay_mid_max.max(m.ay.abs());
         }
-        if self.csv.is_some() && sim.step_index().is_multiple_of(self.every) {
-            self.write_row(sim, reading, step)?;
+        let due = self
+            .every
+            .is_some_and(|n| sim.step_index().is_multiple_of(n));
+        if !due {
+            return None;
         }
-        Ok(())
+        self.fill_row(sim, reading, step);
+        Some(&self.row)
     }
 
-    fn write_row(
-        &mut self,
-        sim: &Simulation,
-        r: Option<CarReading>,
-        step: crate::simulation::StepReport,
-    ) -> io::Result<()> {
-        use std::fmt::Write as _;
+    fn fill_row(&mut self, sim: &Simulation, reading: Option<CarReading>, step: StepReport) {
         let car = sim.car();
-        let r = r.unwrap_or(CarReading {
+        let (lateral_force_n, yaw_moment_nm) = sim.control_loads();
+        let r = &mut self.row;
+        r.t_s = sim.time_s();
+        r.x_front_m = sim.model().magnet_x(0, sim.time_s());
+        r.car_u = [car.u[LATERAL], car.u[YAW], car.u[VERTICAL], car.u[PITCH]];
+        r.a_lc_m_s2 = car.a[LATERAL];
+        r.a_vc_m_s2 = car.a[VERTICAL];
+        r.reading = reading.unwrap_or(CarReading {
             gap_z_min: f64::NAN,
             gap_z_max: f64::NAN,
             offset_y_min: f64::NAN,
             offset_y_max: f64::NAN,
             ..CarReading::default()
         });
-        let (lat_force, yaw_moment) = sim.control_loads();
-        let line = &mut self.line;
-        line.clear();
-        let _ = write!(
-            line,
-            "{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{:e},{:e}",
-            sim.time_s(),
-            sim.model().magnet_x(0, sim.time_s()),
-            car.u[LATERAL],
-            car.u[YAW],
-            car.u[VERTICAL],
-            car.u[PITCH],
-            car.a[LATERAL],
-            car.a[VERTICAL],
-            r.a_l,
-            r.a_v,
-            r.gap_z_min,
-            r.gap_z_max,
-            r.offset_y_min,
-            r.offset_y_max,
-            r.voltage_mean,
-            r.current_mean,
-            lat_force,
-            yaw_moment,
-            u8::from(r.contact),
-            step.iterations,
-            step.residual_n,
-            sim.guideway().support_motion(0).disp_m,
-        );
-        for &j in &self.record_spans {
-            let m = sim.guideway().midspan(j - 1);
-            let _ = write!(
-                line,
-                ",{:e},{:e},{:e},{:e},{:e}",
-                m.uz, m.az, m.uy, m.uy_rel, m.ay
-            );
+        r.lateral_force_n = lateral_force_n;
+        r.yaw_moment_nm = yaw_moment_nm;
+        r.step = step;
+        r.ug_support1_m = sim.guideway().support_motion(0).disp_m;
+        for (m, &j) in r.spans.iter_mut().zip(&self.record_spans) {
+            *m = sim.guideway().midspan(j - 1);
         }
-        line.push('\n');
-        if let Some(w) = self.csv.as_mut() {
-            w.write_all(line.as_bytes())?;
-        }
-        Ok(())
     }
 
-    /// The summary, and the CSV writer back for flushing.
-    pub fn finish(self, sim: &Simulation) -> (Summary, Option<W>) {
+    /// The spans whose midspans the rows carry (1-based).
+    pub fn record_spans(&self) -> &[usize] {
+        &self.record_spans
+    }
+
+    /// The summary of everything observed.
+    pub fn finish(self, sim: &Simulation) -> Summary {
         let mut solver = self.solver;
         if solver.steps > 0 {
             solver.iterations_mean = self.iterations_total as f64 / solver.steps as f64;
@@ -252,15 +206,12 @@ impl<W: Write> Observer<W> {
             .enumerate()
             .map(|(j, s)| ((j + 1).to_string(), s))
             .collect();
-        (
-            Summary {
-                vehicle,
-                spans,
-                solver,
-                duration_s: sim.time_s(),
-                dt_s: sim.model().dt_s,
-            },
-            self.csv,
-        )
+        Summary {
+            vehicle,
+            spans,
+            solver,
+            duration_s: sim.time_s(),
+            dt_s: sim.model().dt_s,
+        }
     }
 }

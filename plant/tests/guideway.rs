@@ -2,13 +2,16 @@
 //! finite-element beam with prescribed support motion.
 
 mod common;
+mod reference;
 
-use common::{rel, run_with};
-use maglev_plant::excitation::ground_motion::{embedded_chichi, GroundMotion};
+use common::{rel, run_model, run_with};
+use maglev_plant::excitation::ground_motion::GroundMotion;
+use maglev_plant::excitation::record::embedded_chichi;
 use maglev_plant::guideway::Direction;
-use maglev_plant::verification::{fe_beam::FeBeam, fryba};
+use maglev_plant::model::Model;
 use maglev_shared::params::GuidewayParams;
 use maglev_shared::scenario::{Scenario, VehicleKind, WaveSpeed};
+use reference::{fe_beam::FeBeam, fryba};
 
 #[test]
 fn one_moving_force_matches_frybas_series_at_four_speeds() {
@@ -127,9 +130,6 @@ fn uniform_support_motion_is_rigid_translation_plus_the_inertial_part() {
     // response to the inertial load −(m ü_g + c u̇_g): for a smooth 2 Hz motion, far below the
     // 49.7 Hz first lateral mode, it is quasi-static, 5(−m ü_g − c u̇_g)L⁴/(384 EI) at midspan.
     let g = GuidewayParams::paper();
-    let dir = std::env::temp_dir().join(format!("maglev-uniform-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let csv = dir.join("smooth.csv");
     let mut text = String::from("time_s,accel_m_per_s2\n");
     let (f, t_rec) = (2.0, 10.0);
     for i in 0..=(t_rec / 0.005) as usize {
@@ -137,22 +137,21 @@ fn uniform_support_motion_is_rigid_translation_plus_the_inertial_part() {
         let envelope = (std::f64::consts::PI * t / t_rec).sin().powi(4);
         text += &format!("{t},{}\n", envelope * (std::f64::consts::TAU * f * t).sin());
     }
-    std::fs::write(&csv, text).unwrap();
     let s = Scenario {
         vehicle: VehicleKind::None,
         spans: 2,
         modes: 20,
         duration_s: Some(t_rec),
         wave_speed: WaveSpeed::Uniform,
-        ground_motion: csv.to_string_lossy().into_owned(),
+        ground_motion: "smooth.csv".into(),
         pga_gal: 100.0,
         irregularity: false,
         ..Scenario::default()
     };
-    let record = maglev_plant::excitation::ground_motion::read_record(&csv).unwrap();
+    let record = maglev_plant::excitation::record::parse(&text, "smooth.csv").unwrap();
     let ground = GroundMotion::new(&record, 1.0).unwrap();
     let (mut worst_chord, mut worst_inertial, mut peak_quasi) = (0.0f64, 0.0f64, 0.0f64);
-    run_with(&s, |sim| {
+    run_model(Model::with_record(&s, &record).unwrap(), |sim| {
         let gs = ground.sample(sim.time_s());
         let quasi = -5.0
             * (g.mass_per_m * gs.acc_m_per_s2 + g.damping_per_m * gs.vel_m_per_s)

@@ -45,7 +45,10 @@ pub fn binaries() -> &'static (PathBuf, PathBuf) {
     BINS.get_or_init(|| {
         let dir = profile_dir();
         let target = dir.parent().expect("target dir").to_path_buf();
-        cargo_build(&["-p", "maglev-plant", "-p", "maglev-controller"], &target);
+        cargo_build(
+            &["-p", "maglev-plant-app", "-p", "maglev-controller"],
+            &target,
+        );
         (dir.join("maglev-plant"), dir.join("maglev-controller"))
     })
 }

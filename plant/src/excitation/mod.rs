@@ -2,3 +2,4 @@
 
 pub mod ground_motion;
 pub mod irregularity;
+pub mod record;

@@ -10,11 +10,11 @@ use super::faults::{Action, Event, FaultPlan};
 use super::link::{Handshake, LinkError, PlantLink};
 use super::spool::Spool;
 use super::supervisor::{ControllerProcess, ControllerSpec, SupervisorError, SupervisorThread};
-use crate::model::Model;
-use crate::observe::CarReading;
-use crate::observe::Observer;
-use crate::offline::controller_setup;
-use crate::simulation::Simulation;
+use crate::output::timeseries::CsvRows;
+use maglev_plant::closed_loop::ClosedLoop;
+use maglev_plant::model::Model;
+use maglev_plant::observe::{CarReading, Observer};
+use maglev_plant::simulation::Simulation;
 use maglev_shared::clock::{monotonic_ns, Schedule, Waiting};
 use maglev_shared::contract::RunId;
 use maglev_shared::faults::Fault;
@@ -150,22 +150,15 @@ const NO_PHYSICS_BUDGET_NS: u64 = 5_000;
 
 /// Times a few hundred steps of the same model to set the default deadline.
 fn step_budget_ns(model: &Model) -> Result<u64, RigError> {
-    let scenario = model.scenario.clone();
-    let probe = Model::build(&scenario).expect("the model was built from this scenario");
-    let mut law = crate::offline::control_law(&probe)?;
-    let mut sim = Simulation::new(probe);
-    let (mut sample, mut cmd) = (StateSample::default(), Command::default());
+    let mut probe = ClosedLoop::new(model.clone())?;
     let mut costs = Vec::with_capacity(300);
     for _ in 0..300 {
-        if sim.finished() {
+        if probe.finished() {
             break;
         }
-        if let Some(l) = law.as_mut() {
-            sim.sample(&mut sample);
-            l.update(&sample, &mut cmd);
-        }
+        probe.control();
         let t0 = monotonic_ns();
-        sim.step(&cmd);
+        probe.step();
         costs.push(monotonic_ns() - t0);
     }
     costs.sort_unstable();
@@ -314,7 +307,7 @@ pub fn run<W: Write + Send + 'static>(
     });
     let magnets = model.vehicle.magnets;
     let supply_limit = model.control.supply_limit_v;
-    let setup = controller_setup(&model);
+    let setup = model.controller_setup();
     let mut plan = FaultPlan::new(&cfg.faults, model.dt_s);
     let directives = plan.directives(cfg.fault_seed);
     let link = PlantLink::create(run_id.clone())?;
@@ -331,8 +324,14 @@ pub fn run<W: Write + Send + 'static>(
     let controller_pid = first_pid;
 
     let mut sim = Simulation::new(model);
-    let spool = csv.map(Spool::new).transpose()?;
-    let mut observer = Observer::new(&sim, spool, every)?;
+    let mut observer = Observer::new(&sim, csv.is_some().then_some(every));
+    let mut rows = match csv {
+        Some(w) => Some(CsvRows::new(Spool::new(w)?, observer.record_spans())?),
+        None => None,
+    };
+    if let (Some(row), Some(w)) = (observer.observe(&sim), rows.as_mut()) {
+        w.write(row)?;
+    }
     let mut sample = StateSample::default();
     // The plant-side backup law runs in the shadow of the controller, on the same samples.
     let mut backup = maglev_controller::ControlLaw::new(&setup)?;
@@ -583,7 +582,9 @@ pub fn run<W: Write + Send + 'static>(
         let t0 = monotonic_ns();
         if cfg.physics {
             sim.step(applied);
-            observer.observe(&sim)?;
+            if let (Some(row), Some(w)) = (observer.observe(&sim), rows.as_mut()) {
+                w.write(row)?;
+            }
         } else {
             sim.step_frozen();
         }
@@ -614,8 +615,8 @@ pub fn run<W: Write + Send + 'static>(
     lp.wakeup_late_ns = totals.percentiles(Metric::WakeupLate);
     lp.plant_step_ns = Percentiles::of(&step_cost);
     let duration_s = sim.time_s();
-    let (summary, spool) = observer.finish(&sim);
-    let csv = match spool {
+    let summary = observer.finish(&sim);
+    let csv = match rows.map(CsvRows::into_inner) {
         Some(s) => {
             lp.timeseries_waits = s.waits;
             Some(s.finish()?)

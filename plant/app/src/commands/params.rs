@@ -1,9 +1,10 @@
 //! `maglev-plant params`: the parameters the paper derives from its tables, with units.
 
-use crate::model::Model;
+use crate::cli::ParamsArgs;
 use anyhow::Result;
-use maglev_shared::params::GRAVITY_M_PER_S2;
-use maglev_shared::scenario::Scenario;
+use maglev_plant::model::Model;
+use maglev_shared::params::{GainSet, GRAVITY_M_PER_S2};
+use maglev_shared::scenario::{Scenario, VehicleKind};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -89,8 +90,12 @@ impl DerivedParams {
         };
         let poles = poles_for(1.0);
         let as_pairs = |p: &[nalgebra::Complex<f64>]| p.iter().map(|p| [p.re, p.im]).collect();
-        let force =
-            crate::magnet::MagnetModel::new(v).force(v.gamma_z0(), v.gap_z0_m, 0.0, v.gap_y0_m);
+        let force = maglev_plant::magnet::MagnetModel::new(v).force(
+            v.gamma_z0(),
+            v.gap_z0_m,
+            0.0,
+            v.gap_y0_m,
+        );
         let units = [
             ("M0", "kg"),
             ("p0", "N"),
@@ -168,4 +173,26 @@ impl DerivedParams {
         }
         out
     }
+}
+
+pub fn run(args: ParamsArgs) -> Result<()> {
+    let scenario = Scenario {
+        vehicle: args.vehicle,
+        magnets: args.magnets,
+        gamma0_hm: args.gamma0,
+        gains: args.gains.unwrap_or(GainSet::Paper),
+        dt_s: args.dt,
+        ..Scenario::default()
+    };
+    if !matches!(args.vehicle, VehicleKind::Mg1 | VehicleKind::Mg2) {
+        anyhow::bail!("params describes a magnet-borne car: use --vehicle mg1 or mg2");
+    }
+    scenario.validate()?;
+    let report = DerivedParams::of(&scenario)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{}", report.table());
+    }
+    Ok(())
 }

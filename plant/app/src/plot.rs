@@ -6,7 +6,7 @@
 //! through every panel and are labelled above the top one.
 //!
 //! ```
-//! use maglev_plant::plot::{Chart, Panel, Series};
+//! use maglev_plant_app::plot::{Chart, Panel, Series};
 //! # fn main() -> std::io::Result<()> {
 //! let t: Vec<f64> = (0..1000).map(|i| i as f64 * 1e-3).collect();
 //! let path = std::env::temp_dir().join(format!("maglev-doc-gap-{}.svg", std::process::id()));

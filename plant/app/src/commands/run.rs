@@ -1,7 +1,6 @@
 //! `maglev-plant run`: flags → a [`RunConfig`], the loop, and its outputs.
 
 use crate::cli::{ControllerArg, ControllerWaitArg, OnLossArg, PaceArg, RunArgs, WaitingArg};
-use crate::model::Model;
 use crate::output::RunDir;
 use crate::rig::realtime::{self, ControllerSource, OnLoss, Pace, RunConfig};
 use crate::rig::supervisor::ControllerSpec;
@@ -62,7 +61,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         Some(id) => RunId::new(id)?,
         None => RunId::generate(),
     };
-    let model = Model::build(&scenario)?;
+    let model = crate::inputs::model(&scenario)?;
     let dir = RunDir::create(&args.out)?;
     dir.write_scenario(&scenario)?;
     maglev_shared::rt::install_stop_handler();
@@ -180,7 +179,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         dir.finish_timeseries(w)?;
     }
     dir.write_summary(&outcome.summary)?;
-    let plots = crate::fault_plots::write(&args.out, &outcome.report.faults)?;
+    let plots = crate::output::fault_plots::write(&args.out, &outcome.report.faults)?;
     dir.write_json("report.json", &outcome.report)?;
     if !args.output.quiet {
         eprint!("{}", table(&outcome.report));

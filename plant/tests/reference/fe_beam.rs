@@ -172,22 +172,6 @@ impl FeBeam {
         self.length_m
     }
 
-    pub fn ei_nm2(&self) -> f64 {
-        self.ei_nm2
-    }
-
-    pub fn mass_per_m(&self) -> f64 {
-        self.mass_per_m
-    }
-
-    pub fn damping_per_m(&self) -> f64 {
-        self.damping_per_m
-    }
-
-    pub fn elements(&self) -> usize {
-        self.elements
-    }
-
     /// Element index and local coordinate ξ of position `x` (clamped to the beam).
     fn locate(&self, x: f64) -> (usize, f64) {
         let h = self.length_m / self.elements as f64;

@@ -1,9 +1,7 @@
-//! Reference solutions for verifying the guideway model.
+//! Reference solutions for verifying the guideway model (test-only: not part of the library).
 //!
-//! Nothing in the simulation path uses this module. The solutions are kept in
-//! the library, not under `tests/`, so that unit tests, integration tests and
-//! the `params`/check tools can all call them. They are deliberately
-//! **independent** of the simulator's modal guideway model (modal Newmark
+//! They live with the tests, not in the shipped library: nothing in the simulation path uses
+//! them. They are deliberately **independent** of the simulator's modal guideway model (modal Newmark
 //! integration, pseudo-static decomposition of support motion):
 //!
 //! * [`fryba`]: the exact modal-series (closed form per mode) response of a

@@ -4,12 +4,11 @@
 //! and records the free response; the growth rate and period of the oscillation are fitted.
 
 use super::{vehicle_name, write_csv};
-use crate::model::Model;
-use crate::offline;
 use crate::plot::{Chart, Panel, Reference, Series};
-use crate::simulation::Simulation;
 use anyhow::Result;
-use maglev_shared::messages::{Command, StateSample};
+use maglev_plant::car::VERTICAL;
+use maglev_plant::closed_loop::ClosedLoop;
+use maglev_plant::model::Model;
 use maglev_shared::scenario::{Scenario, VehicleKind};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -57,22 +56,17 @@ pub fn run_one(job: &ZnJob) -> Result<Vec<(f64, f64)>> {
     };
     let model = Model::build(&s)?;
     let gamma0 = model.vehicle.gamma_z0();
-    let mut law = offline::control_law(&model)?.expect("controlled");
-    let mut sim = Simulation::new(model);
-    sim.displace_car(crate::car::VERTICAL, 1e-3);
-    let (mut sample, mut cmd) = (StateSample::default(), Command::default());
+    let mut lp = ClosedLoop::new(model)?;
+    lp.sim_mut().displace_car(VERTICAL, 1e-3);
     let mut out = Vec::new();
-    while !sim.finished() {
-        sim.sample(&mut sample);
-        law.update(&sample, &mut cmd);
-        sim.step(&cmd);
+    lp.run(|sim| {
         if sim.step_index().is_multiple_of(2) {
             let m = sim.magnets();
             let e: f64 =
                 m.iter().map(|m| (gamma0 - m.gamma) / gamma0).sum::<f64>() / m.len() as f64;
             out.push((sim.time_s(), e));
         }
-    }
+    });
     Ok(out)
 }
 

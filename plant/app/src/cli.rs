@@ -1,13 +1,10 @@
-//! Command-line interface: raw flags → a validated [`Scenario`] → the work.
+//! Command-line interface: the flags of every command, each checked as it is parsed, and the
+//! scenario they resolve to. The work itself is in [`crate::commands`].
 
-use crate::model::Model;
-use crate::offline;
-use crate::output::RunDir;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use maglev_shared::params::{GainSet, LateralReference};
 use maglev_shared::scenario::{Scenario, VehicleKind, WaveSpeed};
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 #[derive(Debug, Parser)]
@@ -143,12 +140,7 @@ impl ScenarioArgs {
     /// The scenario file (if any) with the flags applied over it, validated.
     pub fn resolve(&self) -> Result<Scenario> {
         let mut s = match &self.scenario {
-            Some(path) => {
-                let text = std::fs::read_to_string(path)
-                    .with_context(|| format!("cannot read scenario file {}", path.display()))?;
-                Scenario::from_toml_str(&text)
-                    .with_context(|| format!("in scenario file {}", path.display()))?
-            }
+            Some(path) => crate::inputs::scenario_file(path)?,
             None => Scenario::default(),
         };
         macro_rules! set {
@@ -381,87 +373,4 @@ pub struct ParamsArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-pub fn run(cli: Cli) -> Result<()> {
-    match cli.command {
-        Command::Simulate(args) => simulate(*args),
-        Command::Run(args) => crate::run_cmd::run(*args),
-        Command::Params(args) => params(args),
-        Command::Studies(args) => crate::studies::run(&crate::studies::StudyConfig {
-            out: args.out,
-            quick: args.quick,
-            jobs: args
-                .jobs
-                .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get())),
-            progress: !args.quiet,
-        }),
-    }
-}
-
-fn simulate(args: SimulateArgs) -> Result<()> {
-    let scenario = args.scenario.resolve()?;
-    let model = Model::build(&scenario)?;
-    let dir = RunDir::create(&args.out)?;
-    dir.write_scenario(&scenario)?;
-    let csv = if args.output.no_timeseries {
-        None
-    } else {
-        Some(dir.timeseries_writer()?)
-    };
-    let show = !args.output.quiet && std::io::stderr().is_terminal();
-    let started = std::time::Instant::now();
-    let mut progress = |t: f64, duration: f64| {
-        if show {
-            eprint!(
-                "\rsimulate: t = {t:7.2} / {duration:.2} s ({:3.0}%)",
-                100.0 * t / duration
-            );
-        }
-    };
-    let (summary, csv) = offline::run(model, csv, args.output.timeseries_every, &mut progress)?;
-    if show {
-        eprintln!();
-    }
-    if let Some(w) = csv {
-        dir.finish_timeseries(w)?;
-    }
-    dir.write_summary(&summary)?;
-    let v = &summary.vehicle;
-    if !args.output.quiet {
-        eprintln!(
-            "simulate: {} steps in {:.2} s; a_l,max = {:.4} m/s², a_v,max = {:.4} m/s², gap_z {:.2}–{:.2} mm{}; results in {}",
-            summary.solver.steps,
-            started.elapsed().as_secs_f64(),
-            v.a_l_max,
-            v.a_v_max,
-            v.gap_z_min * 1e3,
-            v.gap_z_max * 1e3,
-            if v.contact { ", CONTACT" } else { "" },
-            args.out.display()
-        );
-    }
-    Ok(())
-}
-
-fn params(args: ParamsArgs) -> Result<()> {
-    let scenario = Scenario {
-        vehicle: args.vehicle,
-        magnets: args.magnets,
-        gamma0_hm: args.gamma0,
-        gains: args.gains.unwrap_or(GainSet::Paper),
-        dt_s: args.dt,
-        ..Scenario::default()
-    };
-    if !matches!(args.vehicle, VehicleKind::Mg1 | VehicleKind::Mg2) {
-        anyhow::bail!("params describes a magnet-borne car: use --vehicle mg1 or mg2");
-    }
-    scenario.validate()?;
-    let report = crate::derived::DerivedParams::of(&scenario)?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
-        print!("{}", report.table());
-    }
-    Ok(())
 }

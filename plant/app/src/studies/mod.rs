@@ -9,13 +9,11 @@
 mod claims;
 mod zn;
 
-use crate::model::Model;
-use crate::observe::Observer;
-use crate::offline;
 use crate::plot::{Chart, Panel, Series};
-use crate::simulation::Simulation;
 use anyhow::{Context, Result};
-use maglev_shared::messages::{Command, StateSample};
+use maglev_plant::car::{LATERAL, VERTICAL};
+use maglev_plant::closed_loop::ClosedLoop;
+use maglev_plant::model::Model;
 use maglev_shared::report::Summary;
 use maglev_shared::scenario::{Scenario, VehicleKind, WaveSpeed};
 use serde::Serialize;
@@ -194,8 +192,7 @@ fn jobs(quick: bool) -> Vec<Job> {
 }
 
 fn summary_of(s: &Scenario) -> Result<Summary> {
-    let model = Model::build(s)?;
-    Ok(offline::run::<std::io::Sink>(model, None, 1, &mut |_, _| {})?.0)
+    Ok(ClosedLoop::summary(Model::build(s)?)?)
 }
 
 fn point(job: &Job, sum: &Summary) -> Point {
@@ -283,27 +280,18 @@ fn history(vehicle: VehicleKind, duration_s: Option<f64>) -> Result<History> {
         duration_s,
         ..base(vehicle)
     };
-    let model = Model::build(&s)?;
-    let mut law = offline::control_law(&model)?.expect("a controlled vehicle");
-    let mut sim = Simulation::new(model);
-    let mut obs = Observer::<std::io::Sink>::new(&sim, None, 1)?;
-    let (mut sample, mut cmd) = (StateSample::default(), Command::default());
     let mut h = History::default();
-    while !sim.finished() {
-        sim.sample(&mut sample);
-        law.update(&sample, &mut cmd);
-        sim.step(&cmd);
-        obs.observe(&sim)?;
+    ClosedLoop::new(Model::build(&s)?)?.run(|sim| {
         if sim.step_index().is_multiple_of(5) {
             let car = sim.car();
             let m = sim.guideway().midspan(0);
             h.t.push(sim.time_s());
-            h.car_av.push(car.a[crate::car::VERTICAL]);
-            h.car_al.push(car.a[crate::car::LATERAL]);
+            h.car_av.push(car.a[VERTICAL]);
+            h.car_al.push(car.a[LATERAL]);
             h.girder_az.push(m.az);
             h.girder_ay.push(m.ay);
         }
-    }
+    });
     Ok(h)
 }
 

@@ -1,0 +1,24 @@
+//! The commands of `maglev-plant`, one module each.
+
+pub mod params;
+pub mod run;
+pub mod simulate;
+
+use crate::cli::{Cli, Command};
+use anyhow::Result;
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate(args) => simulate::run(*args),
+        Command::Run(args) => run::run(*args),
+        Command::Params(args) => params::run(args),
+        Command::Studies(args) => crate::studies::run(&crate::studies::StudyConfig {
+            out: args.out,
+            quick: args.quick,
+            jobs: args
+                .jobs
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get())),
+            progress: !args.quiet,
+        }),
+    }
+}

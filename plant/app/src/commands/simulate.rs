@@ -1,0 +1,71 @@
+//! `maglev-plant simulate`: a whole crossing offline, plant and control law in one process, as
+//! fast as the machine allows.
+
+use crate::cli::SimulateArgs;
+use crate::output::timeseries::CsvRows;
+use crate::output::RunDir;
+use anyhow::{Context, Result};
+use maglev_plant::closed_loop::ClosedLoop;
+use maglev_plant::observe::Observer;
+use std::io::IsTerminal;
+
+pub fn run(args: SimulateArgs) -> Result<()> {
+    let scenario = args.scenario.resolve()?;
+    let model = crate::inputs::model(&scenario)?;
+    let dir = RunDir::create(&args.out)?;
+    dir.write_scenario(&scenario)?;
+    let show = !args.output.quiet && std::io::stderr().is_terminal();
+    let started = std::time::Instant::now();
+    let duration = model.duration_s;
+    let mut lp = ClosedLoop::new(model)?;
+    let every = (!args.output.no_timeseries).then_some(args.output.timeseries_every);
+    let mut observer = Observer::new(lp.sim(), every);
+    let mut csv = match every {
+        Some(_) => Some(CsvRows::new(
+            dir.timeseries_writer()?,
+            observer.record_spans(),
+        )?),
+        None => None,
+    };
+    let write = "cannot write timeseries.csv";
+    if let (Some(row), Some(w)) = (observer.observe(lp.sim()), csv.as_mut()) {
+        w.write(row).context(write)?;
+    }
+    while !lp.finished() {
+        lp.period();
+        if let (Some(row), Some(w)) = (observer.observe(lp.sim()), csv.as_mut()) {
+            w.write(row).context(write)?;
+        }
+        let sim = lp.sim();
+        if show && sim.step_index().is_multiple_of(1000) {
+            let t = sim.time_s();
+            eprint!(
+                "\rsimulate: t = {t:7.2} / {duration:.2} s ({:3.0}%)",
+                100.0 * t / duration
+            );
+        }
+    }
+    if show {
+        eprintln!();
+    }
+    if let Some(w) = csv {
+        dir.finish_timeseries(w.into_inner())?;
+    }
+    let summary = observer.finish(lp.sim());
+    dir.write_summary(&summary)?;
+    let v = &summary.vehicle;
+    if !args.output.quiet {
+        eprintln!(
+            "simulate: {} steps in {:.2} s; a_l,max = {:.4} m/s², a_v,max = {:.4} m/s², gap_z {:.2}–{:.2} mm{}; results in {}",
+            summary.solver.steps,
+            started.elapsed().as_secs_f64(),
+            v.a_l_max,
+            v.a_v_max,
+            v.gap_z_min * 1e3,
+            v.gap_z_max * 1e3,
+            if v.contact { ", CONTACT" } else { "" },
+            args.out.display()
+        );
+    }
+    Ok(())
+}

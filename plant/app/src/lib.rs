@@ -1,0 +1,19 @@
+//! The maglev plant as an application: the `maglev-plant` command and everything around the
+//! physics library (`maglev_plant`) that a user runs.
+//!
+//! - [`cli`]: the flags of every command, checked as they are parsed;
+//! - [`commands`]: `simulate`, `run`, `params` (and [`studies`]);
+//! - [`inputs`]: scenario and record files, read with bounds;
+//! - [`rig`]: the real-time loop around the physics — the iceoryx2 link, the controller's
+//!   process, deadlines, faults, degraded modes, latency;
+//! - [`output`]: the output directory, the time history, the fault plots;
+//! - [`plot`]: dependency-free SVG charts;
+//! - [`studies`]: the paper's numerical studies.
+
+pub mod cli;
+pub mod commands;
+pub mod inputs;
+pub mod output;
+pub mod plot;
+pub mod rig;
+pub mod studies;
