@@ -4,11 +4,12 @@
 
 use crate::child::{Bins, Child};
 use crate::harness::{self, Counts, Pace, PingEnd};
-use crate::pingpong::{remove_leftovers, IoxPing, IoxPong};
+use crate::pingpong::{IoxPing, IoxPong};
 use crate::socket::{UdsPing, UdsPong};
 use anyhow::{anyhow, bail, Context, Result};
 use hdrhistogram::Histogram;
 use maglev_shared::contract::RunId;
+use maglev_shared::ipc::{self, Ipc};
 use maglev_shared::rt::{self, RtOutcome};
 use std::os::unix::net::UnixListener;
 use std::path::PathBuf;
@@ -161,7 +162,7 @@ fn measure_pinned(
                 let mut child = Child::spawn(&mut cmd, "maglev-bench pong")?;
                 drive(&mut ping, &mut child, spec, duration, hist)
             };
-            remove_leftovers(&run);
+            ipc::remove_leftovers::<Ipc>(&run);
             counts
         }
         Transport::Uds => {

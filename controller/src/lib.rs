@@ -8,6 +8,8 @@
 //!   saturation and anti-windup;
 //! - [`LateralLqr`]: the lateral gains `(G1, G2)` from a numerical Riccati solution
 //!   ([`riccati::solve_care`], matrix-sign method), checked against Eq. 21;
+//! - [`client`]: the controller's end of the iceoryx2 link (handshake, setup, one command per
+//!   sample, fault directives), generic over the service type;
 //! - [`stability::vertical_loop_poles`]: poles of the linearised vertical loop, the evidence for
 //!   the default Γ0.
 //!
@@ -21,6 +23,7 @@
 //! [`StateSample`]: maglev_shared::messages::StateSample
 //! [`Command`]: maglev_shared::messages::Command
 
+pub mod client;
 pub mod law;
 pub mod lqr;
 pub mod pi;

@@ -1,44 +1,140 @@
 //! The iceoryx2 side of the contract: one node per process scoped to the run, and each
 //! channel's service with the quality of service both sides must agree on. The plant creates
 //! every service; the controller opens them. Keeping both here means the two can never disagree.
+//!
+//! Everything is generic over the iceoryx2 service type `S`: [`Ipc`] between processes (every
+//! real run), [`Local`] inside one process (tests that run a whole loop in one process).
+//! Errors keep iceoryx2's own error as their source.
 
 use crate::contract::{Channel, RunId};
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::node::{NodeCreationFailure, NodeListFailure};
+use iceoryx2::port::listener::{Listener, ListenerCreateError};
+use iceoryx2::port::notifier::{Notifier, NotifierCreateError, NotifierNotifyError};
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
+use iceoryx2::port::{LoanError, ReceiveError, SendError};
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventCreateError, EventOpenError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeCreateError, PublishSubscribeOpenError,
+};
+use iceoryx2::service::header::payload_header::PayloadHeader;
+use iceoryx2::service::service_name::ServiceNameError;
 use std::fmt::Debug;
 
-pub type Service = ipc::Service;
-pub type IpcNode = Node<Service>;
-pub type Pub<T> = Publisher<Service, T, ()>;
-pub type Sub<T> = Subscriber<Service, T, ()>;
-pub type PubSubFactory<T> =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Service, T, ()>;
-pub type EventFactory = iceoryx2::service::port_factory::event::PortFactory<Service>;
-pub type WakeNotifier = Notifier<Service>;
-pub type WakeListener = Listener<Service>;
+pub use iceoryx2::service::Service;
+/// Between processes: every real run.
+pub type Ipc = iceoryx2::service::ipc::Service;
+/// Within one process: a whole loop in one test.
+pub type Local = iceoryx2::service::local::Service;
 
+pub type IpcNode<S> = Node<S>;
+pub type Pub<S, T> = Publisher<S, T, ()>;
+pub type Sub<S, T> = Subscriber<S, T, ()>;
+pub type PubSubFactory<S, T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>;
+pub type EventFactory<S> = iceoryx2::service::port_factory::event::PortFactory<S>;
+pub type WakeNotifier<S> = Notifier<S>;
+pub type WakeListener<S> = Listener<S>;
+
+/// What went wrong with the shared-memory transport, with iceoryx2's error as the source.
 #[derive(Debug, thiserror::Error)]
 pub enum IpcError {
-    #[error("cannot create the iceoryx2 node of run {run}: {detail}")]
-    Node { run: String, detail: String },
-    #[error("cannot create service {service}: {detail} (is run id '{run}' already in use? pick another --run-id)")]
-    Create {
+    #[error("cannot create the iceoryx2 node of run {run}")]
+    Node {
+        run: String,
+        #[source]
+        source: NodeCreationFailure,
+    },
+    #[error("'{name}' is not a valid iceoryx2 service name")]
+    ServiceName {
+        name: String,
+        #[source]
+        source: ServiceNameError,
+    },
+    #[error("'{name}' is not a valid iceoryx2 node name")]
+    NodeName {
+        name: String,
+        #[source]
+        source: iceoryx2::prelude::SemanticStringError,
+    },
+    #[error(
+        "cannot create service {service} (is run id '{run}' already in use? pick another --run-id)"
+    )]
+    CreatePubSub {
         run: String,
         service: String,
-        detail: String,
+        #[source]
+        source: PublishSubscribeCreateError,
     },
-    #[error("cannot open service {service}: {detail}")]
-    Open { service: String, detail: String },
-    #[error("port on {service}: {detail}")]
-    Port { service: String, detail: String },
+    #[error(
+        "cannot create service {service} (is run id '{run}' already in use? pick another --run-id)"
+    )]
+    CreateEvent {
+        run: String,
+        service: String,
+        #[source]
+        source: EventCreateError,
+    },
+    #[error("cannot open service {service}")]
+    OpenPubSub {
+        service: String,
+        #[source]
+        source: PublishSubscribeOpenError,
+    },
+    #[error("cannot open service {service}")]
+    OpenEvent {
+        service: String,
+        #[source]
+        source: EventOpenError,
+    },
+    #[error("cannot create a publisher on {channel:?}")]
+    Publisher {
+        channel: Channel,
+        #[source]
+        source: PublisherCreateError,
+    },
+    #[error("cannot create a subscriber on {channel:?}")]
+    Subscriber {
+        channel: Channel,
+        #[source]
+        source: SubscriberCreateError,
+    },
+    #[error("cannot create the wake notifier")]
+    Notifier(#[source] NotifierCreateError),
+    #[error("cannot create the wake listener")]
+    Listener(#[source] ListenerCreateError),
+    #[error("cannot loan a sample on {channel:?}")]
+    Loan {
+        channel: Channel,
+        #[source]
+        source: LoanError,
+    },
+    #[error("cannot send on {channel:?}")]
+    Send {
+        channel: Channel,
+        #[source]
+        source: SendError,
+    },
+    #[error("cannot receive on {channel:?}")]
+    Receive {
+        channel: Channel,
+        #[source]
+        source: ReceiveError,
+    },
+    #[error("cannot notify the wake event")]
+    Notify(#[source] NotifierNotifyError),
+    #[error("cannot list the nodes of run {run}")]
+    List {
+        run: String,
+        #[source]
+        source: NodeListFailure,
+    },
 }
 
 /// Each channel's quality of service. Samples and commands are "latest value" channels: no
 /// history, a short buffer that drops the oldest, so a stalled reader never blocks the writer.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Qos {
     pub history: usize,
     pub buffer: usize,
@@ -70,34 +166,33 @@ pub fn qos(channel: Channel) -> Qos {
 
 /// The process's node, scoped to the run (its own prefix), with iceoryx2's signal handlers off:
 /// the binaries handle SIGINT/SIGTERM themselves.
-pub fn node(run: &RunId, name: &str) -> Result<IpcNode, IpcError> {
-    let err = |detail: String| IpcError::Node {
-        run: run.to_string(),
-        detail,
-    };
-    let name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
+pub fn node<S: Service>(run: &RunId, name: &str) -> Result<IpcNode<S>, IpcError> {
+    let node_name = NodeName::new(name).map_err(|source| IpcError::NodeName {
+        name: name.to_string(),
+        source,
+    })?;
     NodeBuilder::new()
-        .name(&name)
+        .name(&node_name)
         .config(&run.iceoryx_config())
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<Service>()
-        .map_err(|e| err(format!("{e:?}")))
+        .create::<S>()
+        .map_err(|source| IpcError::Node {
+            run: run.to_string(),
+            source,
+        })
 }
 
 fn service_name(run: &RunId, channel: Channel) -> Result<ServiceName, IpcError> {
-    let s = run.service_name(channel);
-    ServiceName::new(&s).map_err(|e| IpcError::Open {
-        service: s,
-        detail: format!("{e:?}"),
-    })
+    let name = run.service_name(channel);
+    ServiceName::new(&name).map_err(|source| IpcError::ServiceName { name, source })
 }
 
 /// Creates a channel's publish-subscribe service (the plant's side).
-pub fn create_pubsub<T: Debug + ZeroCopySend>(
-    node: &IpcNode,
+pub fn create_pubsub<S: Service, T: Debug + ZeroCopySend>(
+    node: &IpcNode<S>,
     run: &RunId,
     channel: Channel,
-) -> Result<PubSubFactory<T>, IpcError> {
+) -> Result<PubSubFactory<S, T>, IpcError> {
     let q = qos(channel);
     node.service_builder(&service_name(run, channel)?)
         .publish_subscribe::<T>()
@@ -107,112 +202,158 @@ pub fn create_pubsub<T: Debug + ZeroCopySend>(
         .max_publishers(q.max_publishers)
         .max_subscribers(q.max_subscribers)
         .create()
-        .map_err(|e| IpcError::Create {
+        .map_err(|source| IpcError::CreatePubSub {
             run: run.to_string(),
             service: run.service_name(channel),
-            detail: format!("{e:?}"),
+            source,
         })
 }
 
 /// Opens a channel's publish-subscribe service (the controller's side).
-pub fn open_pubsub<T: Debug + ZeroCopySend>(
-    node: &IpcNode,
+pub fn open_pubsub<S: Service, T: Debug + ZeroCopySend>(
+    node: &IpcNode<S>,
     run: &RunId,
     channel: Channel,
-) -> Result<PubSubFactory<T>, IpcError> {
+) -> Result<PubSubFactory<S, T>, IpcError> {
     node.service_builder(&service_name(run, channel)?)
         .publish_subscribe::<T>()
         .open()
-        .map_err(|e| IpcError::Open {
+        .map_err(|source| IpcError::OpenPubSub {
             service: run.service_name(channel),
-            detail: format!("{e:?}"),
+            source,
         })
 }
 
-pub fn create_wake(node: &IpcNode, run: &RunId) -> Result<EventFactory, IpcError> {
+pub fn create_wake<S: Service>(
+    node: &IpcNode<S>,
+    run: &RunId,
+) -> Result<EventFactory<S>, IpcError> {
     node.service_builder(&service_name(run, Channel::Wake)?)
         .event()
         .max_notifiers(2)
         .max_listeners(4)
         .create()
-        .map_err(|e| IpcError::Create {
+        .map_err(|source| IpcError::CreateEvent {
             run: run.to_string(),
             service: run.service_name(Channel::Wake),
-            detail: format!("{e:?}"),
+            source,
         })
 }
 
-pub fn open_wake(node: &IpcNode, run: &RunId) -> Result<EventFactory, IpcError> {
+pub fn open_wake<S: Service>(node: &IpcNode<S>, run: &RunId) -> Result<EventFactory<S>, IpcError> {
     node.service_builder(&service_name(run, Channel::Wake)?)
         .event()
         .open()
-        .map_err(|e| IpcError::Open {
+        .map_err(|source| IpcError::OpenEvent {
             service: run.service_name(Channel::Wake),
-            detail: format!("{e:?}"),
+            source,
         })
 }
 
-pub fn publisher<T: Debug + ZeroCopySend>(
-    f: &PubSubFactory<T>,
-    run: &RunId,
-    channel: Channel,
-) -> Result<Pub<T>, IpcError> {
-    f.publisher_builder().create().map_err(|e| IpcError::Port {
-        service: run.service_name(channel),
-        detail: format!("{e:?}"),
-    })
+pub fn notifier<S: Service>(f: &EventFactory<S>) -> Result<WakeNotifier<S>, IpcError> {
+    f.notifier_builder().create().map_err(IpcError::Notifier)
 }
 
-pub fn subscriber<T: Debug + ZeroCopySend>(
-    f: &PubSubFactory<T>,
-    run: &RunId,
+pub fn listener<S: Service>(f: &EventFactory<S>) -> Result<WakeListener<S>, IpcError> {
+    f.listener_builder().create().map_err(IpcError::Listener)
+}
+
+pub fn publisher<S: Service, T: Debug + ZeroCopySend>(
+    f: &PubSubFactory<S, T>,
     channel: Channel,
-) -> Result<Sub<T>, IpcError> {
-    f.subscriber_builder().create().map_err(|e| IpcError::Port {
-        service: run.service_name(channel),
-        detail: format!("{e:?}"),
-    })
+) -> Result<Pub<S, T>, IpcError> {
+    f.publisher_builder()
+        .create()
+        .map_err(|source| IpcError::Publisher { channel, source })
+}
+
+pub fn subscriber<S: Service, T: Debug + ZeroCopySend>(
+    f: &PubSubFactory<S, T>,
+    channel: Channel,
+) -> Result<Sub<S, T>, IpcError> {
+    f.subscriber_builder()
+        .create()
+        .map_err(|source| IpcError::Subscriber { channel, source })
 }
 
 /// Publishes `value` zero-copy: loan a slot in shared memory, write it, send it.
 #[inline]
-pub fn send<T: Debug + ZeroCopySend + Copy>(p: &Pub<T>, value: T) -> Result<(), String> {
-    let slot = p.loan_uninit().map_err(|e| format!("{e:?}"))?;
+pub fn send<S: Service, T: Debug + ZeroCopySend + Copy>(
+    p: &Pub<S, T>,
+    channel: Channel,
+    value: T,
+) -> Result<(), IpcError> {
+    let slot = p
+        .loan_uninit()
+        .map_err(|source| IpcError::Loan { channel, source })?;
     slot.write_payload(value)
         .send()
         .map(|_| ())
-        .map_err(|e| format!("{e:?}"))
+        .map_err(|source| IpcError::Send { channel, source })
 }
 
-/// Counts the run's nodes that iceoryx2 reports dead (a killed peer), cleaning none up.
-pub fn dead_nodes(run: &RunId) -> usize {
-    let mut dead = 0;
-    let _ = IpcNode::list(&run.iceoryx_config(), |state| {
-        if let NodeState::Dead(_) = state {
-            dead += 1;
-        }
-        CallbackProgression::Continue
-    });
-    dead
+/// A message and the pid of the process whose node published it (iceoryx2's header, which a
+/// publisher cannot choose), or `None` if that pid cannot be read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Received<T> {
+    pub value: T,
+    pub sender_pid: Option<u32>,
 }
 
-/// Number of the run's nodes that are alive.
-pub fn alive_nodes(run: &RunId) -> usize {
-    let mut alive = 0;
-    let _ = IpcNode::list(&run.iceoryx_config(), |state| {
-        if let NodeState::Alive(_) = state {
-            alive += 1;
+/// Takes the next message waiting, if any (copied out of shared memory), with its sender's pid.
+#[inline]
+pub fn receive<S: Service, T: Debug + ZeroCopySend + Copy>(
+    s: &Sub<S, T>,
+    channel: Channel,
+) -> Result<Option<Received<T>>, IpcError> {
+    let sample = s
+        .receive()
+        .map_err(|source| IpcError::Receive { channel, source })?;
+    Ok(sample.map(|m| Received {
+        value: *m,
+        sender_pid: m
+            .header()
+            .node_id()
+            .pid::<S>()
+            .ok()
+            .map(|p| p.value() as u32),
+    }))
+}
+
+/// Counts the run's nodes in each state: (alive, dead).
+pub fn node_states<S: Service>(run: &RunId) -> Result<(usize, usize), IpcError> {
+    let (mut alive, mut dead) = (0, 0);
+    IpcNode::<S>::list(&run.iceoryx_config(), |state| {
+        match state {
+            NodeState::Alive(_) => alive += 1,
+            NodeState::Dead(_) => dead += 1,
+            _ => {}
         }
         CallbackProgression::Continue
-    });
-    alive
+    })
+    .map_err(|source| IpcError::List {
+        run: run.to_string(),
+        source,
+    })?;
+    Ok((alive, dead))
+}
+
+/// Counts the run's nodes that iceoryx2 reports dead (a killed peer), cleaning none up. A node
+/// list that cannot be read counts as none dead.
+pub fn dead_nodes<S: Service>(run: &RunId) -> usize {
+    node_states::<S>(run).map_or(0, |(_, dead)| dead)
+}
+
+/// Number of the run's nodes that are alive (none if the list cannot be read).
+pub fn alive_nodes<S: Service>(run: &RunId) -> usize {
+    node_states::<S>(run).map_or(0, |(alive, _)| alive)
 }
 
 /// Removes what dead nodes of the run left behind. Slow (milliseconds): never call it in the
 /// real-time loop.
-pub fn clean_dead_nodes(run: &RunId) -> usize {
+pub fn clean_dead_nodes<S: Service>(run: &RunId) -> usize {
     let mut removed = 0;
-    let _ = IpcNode::list(&run.iceoryx_config(), |state| {
+    let _ = IpcNode::<S>::list(&run.iceoryx_config(), |state| {
         if let NodeState::Dead(view) = state {
             if view.try_remove_stale_resources().is_ok() {
                 removed += 1;
@@ -221,4 +362,22 @@ pub fn clean_dead_nodes(run: &RunId) -> usize {
         CallbackProgression::Continue
     });
     removed
+}
+
+/// Removes the run's last iceoryx2 file — a small management segment in /dev/shm that iceoryx2
+/// keeps per prefix — once no node of the run is alive. The one cleaner of a run's leftovers.
+pub fn remove_leftovers<S: Service>(run: &RunId) {
+    if alive_nodes::<S>(run) > 0 {
+        return;
+    }
+    let prefix = run.prefix();
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for e in entries.flatten() {
+            let name = e.file_name();
+            let name = name.to_string_lossy();
+            if name.starts_with(&prefix) && name.ends_with("global_mgmt") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
 }

@@ -10,7 +10,8 @@
 //! - [`faults`]: the fault schedule and the directives the controller carries out;
 //! - [`rng`]: the one seeded PRNG (SplitMix64), identical on every platform;
 //! - [`rt`]: core pinning and real-time scheduling requests;
-//! - [`report`]: what a run writes (`summary.json`, `report.json`).
+//! - [`report`]: what a run writes (`summary.json`, `report.json`);
+//! - [`units`]: checked conversions of the durations users type.
 //!
 //! No physics, no control law, no process management lives here.
 
@@ -26,3 +27,4 @@ pub mod report;
 pub mod rng;
 pub mod rt;
 pub mod scenario;
+pub mod units;

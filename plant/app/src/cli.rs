@@ -252,12 +252,12 @@ pub struct RunArgs {
     #[arg(long, value_name = "DIR", default_value = "runs/run")]
     pub out: PathBuf,
     /// Control period (µs); the integration step equals it. [default: the scenario's dt, 1000]
-    #[arg(long, value_name = "MICROSECONDS")]
-    pub period_us: Option<u64>,
+    #[arg(long = "period-us", value_name = "MICROSECONDS", value_parser = maglev_shared::units::parse_micros)]
+    pub period_ns: Option<u64>,
     /// Reply deadline from each period's start (µs). [default: the period minus the plant's own
     /// step budget, measured at start-up]
-    #[arg(long, value_name = "MICROSECONDS")]
-    pub deadline_us: Option<u64>,
+    #[arg(long = "deadline-us", value_name = "MICROSECONDS", value_parser = maglev_shared::units::parse_micros)]
+    pub deadline_ns: Option<u64>,
     /// realtime (wall-clock period) or lockstep (as fast as possible, every command awaited).
     #[arg(long, value_enum, default_value_t = PaceArg::Realtime)]
     pub pace: PaceArg,
@@ -267,8 +267,8 @@ pub struct RunArgs {
     /// With --waiting hybrid: spin this long before each period (µs). [default: 200; with --rt
     /// at most half the period, so that a SCHED_FIFO plant sleeps part of every period and the
     /// kernel's RT throttling never stops it]
-    #[arg(long, value_name = "MICROSECONDS")]
-    pub spin_us: Option<u64>,
+    #[arg(long = "spin-us", value_name = "MICROSECONDS", value_parser = maglev_shared::units::parse_micros)]
+    pub spin_ns: Option<u64>,
     /// Who starts the controller.
     #[arg(long, value_enum, default_value_t = ControllerArg::Spawn)]
     pub controller: ControllerArg,
@@ -302,11 +302,11 @@ pub struct RunArgs {
     #[arg(long)]
     pub dma_latency: bool,
     /// How long a controller may take to attach (s).
-    #[arg(long, default_value_t = 10.0)]
-    pub connect_timeout_s: f64,
+    #[arg(long, value_name = "SECONDS", default_value = "10", value_parser = maglev_shared::units::parse_seconds)]
+    pub connect_timeout_s: std::time::Duration,
     /// Lockstep: how long one command may take before the controller counts as lost (s).
-    #[arg(long, default_value_t = 10.0)]
-    pub lockstep_timeout_s: f64,
+    #[arg(long, value_name = "SECONDS", default_value = "10", value_parser = maglev_shared::units::parse_seconds)]
+    pub lockstep_timeout_s: std::time::Duration,
     /// Inject a fault (repeatable; added to the scenario's `faults`): kill@T, restart@T,
     /// stall@T:D, delay@T1-T2:X or delay@T1-T2:X-Y (seeded random), drop@T1-T2:P, corrupt@T1-T2.
     /// T in s of simulated time; D, X, Y with a unit (1500us, 2ms, 0.5s).
@@ -321,8 +321,8 @@ pub struct RunArgs {
     #[arg(long, value_enum, default_value_t = OnLossArg::HoldThenBackup)]
     pub on_loss: OnLossArg,
     /// How long the last command is held before the degraded mode takes over (ms).
-    #[arg(long, value_name = "MS", default_value_t = 20.0)]
-    pub hold_ms: f64,
+    #[arg(long = "hold-ms", value_name = "MS", default_value = "20", value_parser = maglev_shared::units::parse_millis)]
+    pub hold: std::time::Duration,
     /// Do not step the physics: the loop's transport alone, same messages (for benchmarks).
     #[arg(long)]
     pub no_physics: bool,

@@ -2,27 +2,27 @@
 
 use crate::cli::{ControllerArg, ControllerWaitArg, OnLossArg, PaceArg, RunArgs, WaitingArg};
 use crate::output::RunDir;
-use crate::rig::realtime::{self, ControllerSource, OnLoss, Pace, RunConfig};
+use crate::rig::clock::WallClock;
 use crate::rig::supervisor::ControllerSpec;
+use crate::rig::{self, ControllerSource, OnLoss, Pace, RunConfig};
 use anyhow::{bail, Context, Result};
 use maglev_shared::clock::Waiting;
 use maglev_shared::contract::RunId;
-use maglev_shared::latency::Percentiles;
-use maglev_shared::report::RunReport;
-use std::time::Duration;
+use maglev_shared::ipc::Ipc;
 
 pub fn run(args: RunArgs) -> Result<()> {
     let mut scenario = args.scenario.resolve()?;
     // One period = one integration step.
-    if let Some(p) = args.period_us {
+    if let Some(p) = args.period_ns {
         if p == 0 {
             bail!("--period-us must be greater than 0");
         }
-        let dt = p as f64 * 1e-6;
+        let dt = p as f64 * 1e-9;
         if args.scenario.dt.is_some_and(|d| (d - dt).abs() > 1e-12) {
             bail!(
-                "--dt {} and --period-us {p} disagree: in a run the step is the period",
-                args.scenario.dt.unwrap()
+                "--dt {} and --period-us {} disagree: in a run the step is the period",
+                args.scenario.dt.unwrap(),
+                p / 1000
             );
         }
         scenario.dt_s = dt;
@@ -34,9 +34,6 @@ pub fn run(args: RunArgs) -> Result<()> {
         .iter()
         .map(|f| f.parse::<maglev_shared::faults::Fault>())
         .collect::<Result<Vec<_>, _>>()?;
-    if !(args.hold_ms.is_finite() && args.hold_ms >= 0.0) {
-        bail!("--hold-ms {} must be zero or positive", args.hold_ms);
-    }
     if args.lost_after == 0 {
         bail!("--lost-after must be at least 1");
     }
@@ -44,10 +41,10 @@ pub fn run(args: RunArgs) -> Result<()> {
     if period_ns == 0 {
         bail!("the period must be at least 1 ns");
     }
-    if args.deadline_us.is_some_and(|d| d * 1000 > period_ns) {
+    if let Some(d) = args.deadline_ns.filter(|&d| d > period_ns) {
         bail!(
             "--deadline-us {} is longer than the period ({} µs)",
-            args.deadline_us.unwrap(),
+            d / 1000,
             period_ns / 1000
         );
     }
@@ -79,7 +76,7 @@ pub fn run(args: RunArgs) -> Result<()> {
                     ControllerWaitArg::Event => "event".into(),
                 },
                 "--connect-timeout-s".into(),
-                args.connect_timeout_s.to_string(),
+                args.connect_timeout_s.as_secs_f64().to_string(),
             ];
             if let Some(c) = controller_core {
                 a.extend(["--core".into(), c.to_string()]);
@@ -112,7 +109,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let cfg = RunConfig {
         period_ns,
-        deadline_ns: args.deadline_us.map(|d| d * 1000),
+        deadline_ns: args.deadline_ns,
         pace: match args.pace {
             PaceArg::Realtime => Pace::Realtime,
             PaceArg::Lockstep => Pace::Lockstep,
@@ -121,17 +118,14 @@ pub fn run(args: RunArgs) -> Result<()> {
             WaitingArg::Sleep => Waiting::Sleep,
             WaitingArg::Spin => Waiting::Spin,
             WaitingArg::Hybrid => Waiting::Hybrid {
-                spin_ns: args.spin_us.map_or_else(
-                    || {
-                        let default = 200_000;
-                        if args.rt {
-                            default.min(period_ns / 2)
-                        } else {
-                            default
-                        }
-                    },
-                    |us| us * 1000,
-                ),
+                spin_ns: args.spin_ns.unwrap_or_else(|| {
+                    let default = 200_000;
+                    if args.rt {
+                        default.min(period_ns / 2)
+                    } else {
+                        default
+                    }
+                }),
             },
         },
         controller,
@@ -140,8 +134,8 @@ pub fn run(args: RunArgs) -> Result<()> {
         plant_core: (!args.no_pin).then_some(args.plant_core),
         controller_core,
         rt: args.rt.then_some((args.rt_priority, args.dma_latency)),
-        connect_timeout: Duration::from_secs_f64(args.connect_timeout_s),
-        lockstep_timeout: Duration::from_secs_f64(args.lockstep_timeout_s),
+        connect_timeout: args.connect_timeout_s,
+        lockstep_timeout: args.lockstep_timeout_s,
         status: !args.output.quiet,
         latency_log: Some(dir.path("latency.hlog")),
         faults,
@@ -152,7 +146,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             OnLossArg::HoldThenZero => OnLoss::HoldThenZero,
             OnLossArg::Zero => OnLoss::Zero,
         },
-        hold_ns: (args.hold_ms * 1e6) as u64,
+        hold_ns: args.hold.as_nanos() as u64,
         physics: !args.no_physics,
     };
     if !args.output.quiet {
@@ -162,10 +156,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             scenario.spans,
             scenario.speed_kmh,
             period_ns as f64 / 1e3,
-            match cfg.pace {
-                Pace::Realtime => "realtime",
-                Pace::Lockstep => "lockstep",
-            }
+            cfg.pace.name()
         );
     }
     let csv = if args.output.no_timeseries {
@@ -173,7 +164,9 @@ pub fn run(args: RunArgs) -> Result<()> {
     } else {
         Some(dir.timeseries_writer()?)
     };
-    let (outcome, csv) = realtime::run(model, &cfg, run_id, csv, args.output.timeseries_every)
+    let clock = WallClock(cfg.waiting);
+    let every = args.output.timeseries_every;
+    let (outcome, csv) = rig::run::run::<Ipc, _, _>(model, &cfg, clock, run_id, csv, every)
         .context("the real-time run failed")?;
     if let Some(w) = csv {
         dir.finish_timeseries(w)?;
@@ -182,89 +175,10 @@ pub fn run(args: RunArgs) -> Result<()> {
     let plots = crate::output::fault_plots::write(&args.out, &outcome.report.faults)?;
     dir.write_json("report.json", &outcome.report)?;
     if !args.output.quiet {
-        eprint!("{}", table(&outcome.report));
+        eprint!("{}", rig::report::table(&outcome.report));
         for p in plots {
             eprintln!("  plot: {}", p.display());
         }
     }
     Ok(())
-}
-
-fn row(name: &str, p: &Percentiles) -> String {
-    let us = |v: u64| v as f64 / 1e3;
-    format!(
-        "  {name:<22} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.2} {:>9.2}\n",
-        us(p.p50),
-        us(p.p90),
-        us(p.p99),
-        us(p.p999),
-        us(p.max),
-        p.mean / 1e3
-    )
-}
-
-/// The end-of-run table on the terminal.
-pub fn table(r: &RunReport) -> String {
-    let l = &r.loop_;
-    let v = &r.vehicle;
-    let mut s = format!(
-        "\nrun {} {}: {} cycles of {} µs ({} pace, waiting {}), deadline {} µs\n",
-        r.run_id,
-        r.ended,
-        l.cycles,
-        l.period_ns as f64 / 1e3,
-        l.pace,
-        l.waiting,
-        l.deadline_ns as f64 / 1e3
-    );
-    s += &format!(
-        "  deadline misses {} (of which in late wake-ups {}; the loop's own {}), late replies {}, rejected {}, overruns {}\n",
-        l.deadline_misses,
-        l.deadline_misses - l.misses_excluding_late_wakeups,
-        l.misses_excluding_late_wakeups,
-        l.late_replies,
-        l.rejected_commands,
-        l.overruns
-    );
-    s += &format!(
-        "  {:<22} {:>9} {:>9} {:>9} {:>9} {:>10} {:>9}\n",
-        "latency (µs)", "p50", "p90", "p99", "p99.9", "max", "mean"
-    );
-    s += &row("round trip", &l.round_trip_ns);
-    s += &row("  plant → controller", &l.plant_to_controller_ns);
-    s += &row("  controller compute", &l.controller_compute_ns);
-    s += &row("  controller → plant", &l.controller_to_plant_ns);
-    s += &row("plant wake-up lateness", &l.wakeup_late_ns);
-    s += &row("plant step + observe", &l.plant_step_ns);
-    if !r.faults.is_empty() {
-        s += &format!(
-            "  faults ({} restarts; held {} periods, backup law {}, zero voltage {}):\n",
-            l.controller_restarts, l.held_periods, l.backup_periods, l.zero_periods
-        );
-        let t = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.3} s"));
-        for f in &r.faults {
-            s += &format!(
-                "    {:<22} {:<20} injected {:>9} detected {:>9} ({}) recovered {:>9}  events {:>5}  min gap {:6.2} mm{}\n",
-                f.injected.as_deref().unwrap_or("(not injected)"),
-                f.kind,
-                t(f.injected_at_s),
-                t(f.detected_at_s),
-                f.detection_latency_ns
-                    .map_or("—".to_string(), |ns| format!("{:.2} ms", ns as f64 / 1e6)),
-                t(f.recovered_at_s),
-                f.events,
-                f.min_gap_z * 1e3,
-                if f.contact { ", CONTACT" } else { "" }
-            );
-        }
-    }
-    s += &format!(
-        "  car: a_v,max {:.4} m/s², a_l,max {:.4} m/s², gap_z {:.2}–{:.2} mm{}\n",
-        v.a_v_max,
-        v.a_l_max,
-        v.gap_z_min * 1e3,
-        v.gap_z_max * 1e3,
-        if v.contact { ", CONTACT" } else { "" }
-    );
-    s
 }

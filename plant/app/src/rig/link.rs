@@ -7,18 +7,13 @@ use maglev_shared::contract::{
     SHUTDOWN_SEQ,
 };
 use maglev_shared::faults::FaultDirective;
-use maglev_shared::ipc::{self, IpcError, IpcNode};
+use maglev_shared::ipc::{self, IpcError, IpcNode, Received, Service};
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
 
 #[derive(Debug, thiserror::Error)]
 pub enum LinkError {
     #[error(transparent)]
     Ipc(#[from] IpcError),
-    #[error("{channel}: {detail}")]
-    Transfer {
-        channel: &'static str,
-        detail: String,
-    },
     #[error("refused a controller (pid {pid}) built against message layout {theirs:016x} (protocol {protocol}); this plant uses layout {LAYOUT_HASH:016x} (protocol {PROTOCOL_VERSION}): rebuild both from the same source")]
     LayoutMismatch {
         pid: u64,
@@ -57,55 +52,48 @@ impl Greeting {
 }
 
 /// The run's service factories: held so the services live as long as the link.
-type Factories = (
-    ipc::PubSubFactory<Hello>,
-    ipc::PubSubFactory<Welcome>,
-    ipc::PubSubFactory<ControllerSetup>,
-    ipc::PubSubFactory<StateSample>,
-    ipc::PubSubFactory<Command>,
-    ipc::PubSubFactory<FaultDirective>,
-    ipc::EventFactory,
+type Factories<S> = (
+    ipc::PubSubFactory<S, Hello>,
+    ipc::PubSubFactory<S, Welcome>,
+    ipc::PubSubFactory<S, ControllerSetup>,
+    ipc::PubSubFactory<S, StateSample>,
+    ipc::PubSubFactory<S, Command>,
+    ipc::PubSubFactory<S, FaultDirective>,
+    ipc::EventFactory<S>,
 );
 
-pub struct PlantLink {
+pub struct PlantLink<S: Service> {
     pub run: RunId,
-    _node: IpcNode,
-    hello: ipc::Sub<Hello>,
-    welcome: ipc::Pub<Welcome>,
-    setup: ipc::Pub<ControllerSetup>,
-    state: ipc::Pub<StateSample>,
-    command: ipc::Sub<Command>,
-    control: ipc::Pub<FaultDirective>,
-    wake: ipc::WakeNotifier,
-    _factories: Factories,
+    _node: IpcNode<S>,
+    hello: ipc::Sub<S, Hello>,
+    welcome: ipc::Pub<S, Welcome>,
+    setup: ipc::Pub<S, ControllerSetup>,
+    state: ipc::Pub<S, StateSample>,
+    command: ipc::Sub<S, Command>,
+    control: ipc::Pub<S, FaultDirective>,
+    wake: ipc::WakeNotifier<S>,
+    _factories: Factories<S>,
 }
 
-fn transfer(channel: &'static str) -> impl Fn(String) -> LinkError {
-    move |detail| LinkError::Transfer { channel, detail }
-}
-
-impl PlantLink {
+impl<S: Service> PlantLink<S> {
     /// Creates the run's node and every service. Fails if the run id is in use by a live run.
     pub fn create(run: RunId) -> Result<Self, LinkError> {
-        let node = ipc::node(&run, "maglev-plant")?;
-        let hello_f = ipc::create_pubsub::<Hello>(&node, &run, Channel::Hello)?;
-        let welcome_f = ipc::create_pubsub::<Welcome>(&node, &run, Channel::Welcome)?;
-        let setup_f = ipc::create_pubsub::<ControllerSetup>(&node, &run, Channel::Setup)?;
-        let state_f = ipc::create_pubsub::<StateSample>(&node, &run, Channel::State)?;
-        let command_f = ipc::create_pubsub::<Command>(&node, &run, Channel::Command)?;
-        let control_f = ipc::create_pubsub::<FaultDirective>(&node, &run, Channel::Control)?;
+        let node = ipc::node::<S>(&run, "maglev-plant")?;
+        let hello_f = ipc::create_pubsub::<S, Hello>(&node, &run, Channel::Hello)?;
+        let welcome_f = ipc::create_pubsub::<S, Welcome>(&node, &run, Channel::Welcome)?;
+        let setup_f = ipc::create_pubsub::<S, ControllerSetup>(&node, &run, Channel::Setup)?;
+        let state_f = ipc::create_pubsub::<S, StateSample>(&node, &run, Channel::State)?;
+        let command_f = ipc::create_pubsub::<S, Command>(&node, &run, Channel::Command)?;
+        let control_f = ipc::create_pubsub::<S, FaultDirective>(&node, &run, Channel::Control)?;
         let wake_f = ipc::create_wake(&node, &run)?;
-        let wake = wake_f
-            .notifier_builder()
-            .create()
-            .map_err(|e| transfer("wake")(format!("{e:?}")))?;
+        let wake = ipc::notifier(&wake_f)?;
         Ok(Self {
-            hello: ipc::subscriber(&hello_f, &run, Channel::Hello)?,
-            welcome: ipc::publisher(&welcome_f, &run, Channel::Welcome)?,
-            setup: ipc::publisher(&setup_f, &run, Channel::Setup)?,
-            state: ipc::publisher(&state_f, &run, Channel::State)?,
-            command: ipc::subscriber(&command_f, &run, Channel::Command)?,
-            control: ipc::publisher(&control_f, &run, Channel::Control)?,
+            hello: ipc::subscriber(&hello_f, Channel::Hello)?,
+            welcome: ipc::publisher(&welcome_f, Channel::Welcome)?,
+            setup: ipc::publisher(&setup_f, Channel::Setup)?,
+            state: ipc::publisher(&state_f, Channel::State)?,
+            command: ipc::subscriber(&command_f, Channel::Command)?,
+            control: ipc::publisher(&control_f, Channel::Control)?,
             wake,
             _factories: (
                 hello_f, welcome_f, setup_f, state_f, command_f, control_f, wake_f,
@@ -119,11 +107,7 @@ impl PlantLink {
     /// match, told it is refused (with this plant's layout hash) if not. Returns the first
     /// greeting or "ready" found.
     pub fn poll_handshake(&self) -> Result<Option<Handshake>, LinkError> {
-        while let Some(h) = self
-            .hello
-            .receive()
-            .map_err(|e| transfer("hello")(format!("{e:?}")))?
-        {
+        while let Some(Received { value: h, .. }) = ipc::receive(&self.hello, Channel::Hello)? {
             if h.magic != HANDSHAKE_MAGIC {
                 continue;
             }
@@ -141,7 +125,7 @@ impl PlantLink {
                 accepted: u32::from(accepted),
                 controller_pid: h.pid,
             };
-            ipc::send(&self.welcome, answer).map_err(transfer("welcome"))?;
+            ipc::send(&self.welcome, Channel::Welcome, answer)?;
             return Ok(Some(Handshake::Greeting(Greeting {
                 pid: h.pid,
                 accepted,
@@ -158,9 +142,9 @@ impl PlantLink {
         setup: &ControllerSetup,
         directives: &[FaultDirective],
     ) -> Result<(), LinkError> {
-        ipc::send(&self.setup, *setup).map_err(transfer("setup"))?;
+        ipc::send(&self.setup, Channel::Setup, *setup)?;
         for d in directives {
-            ipc::send(&self.control, *d).map_err(transfer("control"))?;
+            ipc::send(&self.control, Channel::Control, *d)?;
         }
         Ok(())
     }
@@ -169,31 +153,27 @@ impl PlantLink {
     /// event-waiting controller. Returns the send time (ns).
     #[inline]
     pub fn publish_state(&self, sample: &mut StateSample, notify: bool) -> Result<u64, LinkError> {
+        let channel = Channel::State;
         let slot = self
             .state
             .loan_uninit()
-            .map_err(|e| transfer("state")(format!("{e:?}")))?;
+            .map_err(|source| IpcError::Loan { channel, source })?;
         let sent = monotonic_ns();
         sample.sent_ns = sent;
         slot.write_payload(*sample)
             .send()
-            .map_err(|e| transfer("state")(format!("{e:?}")))?;
+            .map_err(|source| IpcError::Send { channel, source })?;
         if notify {
-            self.wake
-                .notify()
-                .map_err(|e| transfer("wake")(format!("{e:?}")))?;
+            self.wake.notify().map_err(IpcError::Notify)?;
         }
         Ok(sent)
     }
 
-    /// Takes the next command waiting, if any (copied out of shared memory).
+    /// Takes the next command waiting, if any (copied out of shared memory), with the pid of
+    /// the process that sent it.
     #[inline]
-    pub fn next_command(&self) -> Result<Option<Command>, LinkError> {
-        Ok(self
-            .command
-            .receive()
-            .map_err(|e| transfer("command")(format!("{e:?}")))?
-            .map(|c| *c))
+    pub fn next_command(&self) -> Result<Option<Received<Command>>, LinkError> {
+        Ok(ipc::receive(&self.command, Channel::Command)?)
     }
 
     /// Tells the controller the run is over.

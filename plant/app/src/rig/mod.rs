@@ -1,8 +1,53 @@
 //! The rig: wall time and processes around the physics — the iceoryx2 link, the controller's
 //! process, and the fixed-period loop with its deadlines and latency measurement.
+//!
+//! - [`config`]: what a run is asked to do; [`clock`]: the loop's time source;
+//! - [`link`]: the plant's end of the iceoryx2 channels; [`supervisor`]: the controller's process;
+//! - [`attach`]: admitting the first controller; [`controller`]: the controller as the plant
+//!   sees it (attached, lost, restarted);
+//! - [`run`]: the loop, one period at a time; [`reply`]: what an arriving command is;
+//!   [`ruling`]: which command acts (the degraded modes);
+//! - [`faults`]: the fault schedule and timeline; [`status`]: the status line and memory samples;
+//!   [`spool`]: the time history written off the loop; [`report`]: the end table;
+//!   [`cleanup`]: nothing left behind.
 
+pub mod attach;
+pub mod cleanup;
+pub mod clock;
+pub mod config;
+pub mod controller;
 pub mod faults;
 pub mod link;
-pub mod realtime;
+pub mod reply;
+pub mod report;
+pub mod ruling;
+pub mod run;
 pub mod spool;
+pub mod status;
 pub mod supervisor;
+
+pub use config::{ControllerSource, OnLoss, Pace, RunConfig};
+
+use std::time::Duration;
+
+#[derive(Debug, thiserror::Error)]
+pub enum RigError {
+    #[error(transparent)]
+    Link(#[from] link::LinkError),
+    #[error(transparent)]
+    Supervisor(#[from] supervisor::SupervisorError),
+    #[error("no controller attached to run {run} within {timeout_s} s{detail}")]
+    NoController {
+        run: String,
+        timeout_s: f64,
+        detail: String,
+    },
+    #[error("the controller (pid {pid}) exited during start-up: {status}")]
+    ControllerExited { pid: u32, status: String },
+    #[error("the controller stopped answering (no command for {0:?} in lockstep)")]
+    ControllerLost(Duration),
+    #[error("control law")]
+    Law(#[from] maglev_controller::LawError),
+    #[error("writing results")]
+    Io(#[from] std::io::Error),
+}

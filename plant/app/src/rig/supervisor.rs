@@ -68,6 +68,14 @@ impl ControllerProcess {
         })
     }
 
+    /// Sends `signal` to the process (a no-op once it has been reaped).
+    pub fn signal(&self, signal: libc::c_int) {
+        if self.exit.is_none() {
+            // SAFETY: signalling our own, not yet reaped child by pid.
+            unsafe { libc::kill(self.pid as libc::pid_t, signal) };
+        }
+    }
+
     /// The exit status if the process has ended (reaping it).
     pub fn exited(&mut self) -> Option<ExitStatus> {
         if self.exit.is_none() {
@@ -133,7 +141,10 @@ pub struct SupervisorThread {
 }
 
 impl SupervisorThread {
-    pub fn start() -> std::io::Result<Self> {
+    /// Starts the thread; it cleans dead nodes of iceoryx2 service type `S`.
+    pub fn start<S: maglev_shared::ipc::Service>() -> std::io::Result<Self> {
+        let clean: fn(&maglev_shared::contract::RunId) -> usize =
+            maglev_shared::ipc::clean_dead_nodes::<S>;
         let (requests, incoming) = std::sync::mpsc::channel::<Request>();
         let (reply, replies) = std::sync::mpsc::channel::<Spawned>();
         let handle = std::thread::Builder::new()
@@ -149,7 +160,7 @@ impl SupervisorThread {
                             }
                         }
                         Request::Clean(run) => {
-                            maglev_shared::ipc::clean_dead_nodes(&run);
+                            clean(&run);
                         }
                     }
                 }

@@ -1,0 +1,313 @@
+//! The controller's end of the link (docs/PROTOCOL.md): attach to a plant's run, receive the
+//! setup, then answer every state sample with the command of the [`ControlLaw`], carrying out
+//! the fault directives the plant sends. Generic over the iceoryx2 service type, so the same
+//! client serves the controller process ([`ipc::Ipc`]) and a whole loop inside one test process
+//! ([`ipc::Local`]).
+
+use crate::{ControlLaw, LawError};
+use maglev_shared::clock::{monotonic_ns, spin_until_ns};
+use maglev_shared::contract::{
+    Channel, Hello, RunId, Welcome, HANDSHAKE_MAGIC, HELLO, LAYOUT_HASH, READY, SHUTDOWN_SEQ,
+};
+use maglev_shared::faults::{
+    FaultDirective, DIRECTIVE_CORRUPT, DIRECTIVE_DELAY, DIRECTIVE_DROP, DIRECTIVE_STALL,
+};
+use maglev_shared::ipc::{self, IpcError, IpcNode, Service};
+use maglev_shared::messages::{Command, ControllerSetup, StateSample};
+use maglev_shared::rng::SplitMix64;
+use maglev_shared::rt;
+use std::time::Duration;
+
+/// How the controller waits for state samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wait {
+    /// Busy-poll on its own core: lowest latency, burns the core.
+    Spin,
+    /// Sleep on the iceoryx2 event the plant notifies after each sample.
+    Event,
+}
+
+#[derive(Debug, Clone)]
+pub struct ClientConfig {
+    pub run: RunId,
+    pub wait: Wait,
+    /// Give up attaching after this long.
+    pub connect_timeout: Duration,
+    /// While no sample comes for this long, check that the plant's node is still there.
+    pub silence: Duration,
+}
+
+/// How a client's run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// The plant ended the run (or this process was asked to stop).
+    Ended,
+    /// The plant went away without ending the run.
+    PlantGone,
+    /// The plant refused this controller: its layout hash differs.
+    Refused { ours: u64, plant: u64 },
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ClientError {
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    #[error("no plant serves run {run} (waited {waited_s} s)")]
+    NoPlant {
+        run: String,
+        waited_s: f64,
+        #[source]
+        source: IpcError,
+    },
+    #[error("no plant answered on run {run} within {waited_s} s")]
+    NoAnswer { run: String, waited_s: f64 },
+    #[error("the plant admitted this controller but sent no setup")]
+    NoSetup,
+    #[error("the plant's setup")]
+    Setup(#[source] LawError),
+}
+
+/// Attaches to the run and serves it until the plant ends it.
+pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
+    let run = &cfg.run;
+    let node = ipc::node::<S>(run, "maglev-controller")?;
+    let deadline = monotonic_ns() + cfg.connect_timeout.as_nanos() as u64;
+
+    // Handshake on the fixed-layout channels.
+    let hello_pub = ipc::publisher(
+        &retry_open::<S, Hello>(&node, cfg, Channel::Hello, deadline)?,
+        Channel::Hello,
+    )?;
+    let welcome_sub = ipc::subscriber(
+        &retry_open::<S, Welcome>(&node, cfg, Channel::Welcome, deadline)?,
+        Channel::Welcome,
+    )?;
+    let welcome = loop {
+        ipc::send(&hello_pub, Channel::Hello, Hello::new(HELLO))?;
+        let mut answer = None;
+        for _ in 0..10 {
+            if let Some(w) = ipc::receive(&welcome_sub, Channel::Welcome)? {
+                let w = w.value;
+                if w.magic == HANDSHAKE_MAGIC && w.controller_pid == std::process::id() as u64 {
+                    answer = Some(w);
+                    break;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        if let Some(w) = answer {
+            break w;
+        }
+        if monotonic_ns() > deadline || rt::stop_requested() {
+            return Err(ClientError::NoAnswer {
+                run: run.to_string(),
+                waited_s: cfg.connect_timeout.as_secs_f64(),
+            });
+        }
+    };
+    if welcome.accepted == 0 {
+        return Ok(Outcome::Refused {
+            ours: LAYOUT_HASH,
+            plant: welcome.layout_hash,
+        });
+    }
+
+    // Admitted: open the data channels, then say so.
+    let open = |channel| ipc::open_pubsub::<S, _>(&node, run, channel);
+    let setup_sub = ipc::subscriber(&open(Channel::Setup)?, Channel::Setup)?;
+    let ports = Ports {
+        state: ipc::subscriber(
+            &ipc::open_pubsub::<S, StateSample>(&node, run, Channel::State)?,
+            Channel::State,
+        )?,
+        command: ipc::publisher(
+            &ipc::open_pubsub::<S, Command>(&node, run, Channel::Command)?,
+            Channel::Command,
+        )?,
+        control: ipc::subscriber(
+            &ipc::open_pubsub::<S, FaultDirective>(&node, run, Channel::Control)?,
+            Channel::Control,
+        )?,
+        wake: match cfg.wait {
+            Wait::Event => Some(ipc::listener(&ipc::open_wake(&node, run)?)?),
+            Wait::Spin => None,
+        },
+    };
+    ipc::send(&hello_pub, Channel::Hello, Hello::new(READY))?;
+    let setup: ControllerSetup = loop {
+        if let Some(s) = ipc::receive(&setup_sub, Channel::Setup)? {
+            break s.value;
+        }
+        if monotonic_ns() > deadline || rt::stop_requested() {
+            return Err(ClientError::NoSetup);
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    };
+    let mut law = ControlLaw::new(&setup).map_err(ClientError::Setup)?;
+    Ok(serve(cfg, &ports, &mut law, &mut Faults::default())?)
+}
+
+/// Opens a channel, retrying until `deadline` while the plant is still creating it.
+fn retry_open<S: Service, T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    node: &IpcNode<S>,
+    cfg: &ClientConfig,
+    channel: Channel,
+    deadline: u64,
+) -> Result<ipc::PubSubFactory<S, T>, ClientError> {
+    loop {
+        match ipc::open_pubsub::<S, T>(node, &cfg.run, channel) {
+            Ok(f) => return Ok(f),
+            Err(source) if monotonic_ns() > deadline || rt::stop_requested() => {
+                return Err(ClientError::NoPlant {
+                    run: cfg.run.to_string(),
+                    waited_s: cfg.connect_timeout.as_secs_f64(),
+                    source,
+                })
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(5)),
+        }
+    }
+}
+
+/// The faults the plant asked this controller to carry out (by sample number).
+#[derive(Default)]
+struct Faults {
+    directives: Vec<FaultDirective>,
+    /// Stall directives already carried out (a stall happens once).
+    stalled: Vec<u32>,
+}
+
+/// What the directives say about one sample.
+#[derive(Default)]
+struct Misbehaviour {
+    stall_ns: u64,
+    delay_ns: u64,
+    drop: bool,
+    corrupt: bool,
+}
+
+/// A draw for (directive, sample) that does not depend on which samples this process saw.
+fn draw(d: &FaultDirective, seq: u64) -> f64 {
+    SplitMix64::new(
+        d.seed ^ (d.id as u64).rotate_left(32) ^ seq.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+    )
+    .next_f64()
+}
+
+impl Faults {
+    fn poll<S: Service>(&mut self, control: &ipc::Sub<S, FaultDirective>) -> Result<(), IpcError> {
+        while let Some(d) = ipc::receive(control, Channel::Control)? {
+            if !self.directives.iter().any(|x| x.id == d.value.id) {
+                self.directives.push(d.value);
+            }
+        }
+        Ok(())
+    }
+
+    fn for_sample(&mut self, seq: u64) -> Misbehaviour {
+        let mut m = Misbehaviour::default();
+        for d in self.directives.iter().filter(|d| d.covers(seq)) {
+            match d.kind {
+                DIRECTIVE_STALL if !self.stalled.contains(&d.id) => {
+                    self.stalled.push(d.id);
+                    m.stall_ns = m.stall_ns.max(d.stall_ns);
+                }
+                DIRECTIVE_DELAY => {
+                    let span = d.delay_max_ns - d.delay_min_ns;
+                    m.delay_ns = d.delay_min_ns + (draw(d, seq) * span as f64) as u64;
+                }
+                DIRECTIVE_DROP => m.drop |= draw(d, seq) < d.probability,
+                DIRECTIVE_CORRUPT => m.corrupt = true,
+                _ => {}
+            }
+        }
+        m
+    }
+}
+
+struct Ports<S: Service> {
+    state: ipc::Sub<S, StateSample>,
+    command: ipc::Pub<S, Command>,
+    control: ipc::Sub<S, FaultDirective>,
+    wake: Option<ipc::WakeListener<S>>,
+}
+
+/// Waits `ns` from `from_ns`: sleeps the long part, spins the last 200 µs.
+fn wait_from(from_ns: u64, ns: u64) {
+    let until = from_ns + ns;
+    if ns > 300_000 {
+        std::thread::sleep(Duration::from_nanos(
+            until.saturating_sub(monotonic_ns() + 200_000),
+        ));
+    }
+    spin_until_ns(until);
+}
+
+/// The loop: each sample in, one command out (unless a fault directive says otherwise).
+fn serve<S: Service>(
+    cfg: &ClientConfig,
+    ports: &Ports<S>,
+    law: &mut ControlLaw,
+    faults: &mut Faults,
+) -> Result<Outcome, IpcError> {
+    let silence_ns = cfg.silence.as_nanos() as u64;
+    let mut cmd = Command::default();
+    let mut last_seen = monotonic_ns();
+    faults.poll(&ports.control)?;
+    while !rt::stop_requested() {
+        match ports.state.receive().map_err(|source| IpcError::Receive {
+            channel: Channel::State,
+            source,
+        })? {
+            Some(sample) => {
+                let received = monotonic_ns();
+                if sample.seq == SHUTDOWN_SEQ {
+                    return Ok(Outcome::Ended);
+                }
+                last_seen = received;
+                let m = faults.for_sample(sample.seq);
+                if m.stall_ns > 0 {
+                    // A stall: stop answering (and reading) for the whole duration.
+                    drop(sample);
+                    wait_from(received, m.stall_ns);
+                    last_seen = monotonic_ns();
+                    continue;
+                }
+                law.update(&sample, &mut cmd);
+                if m.corrupt {
+                    let bad = if sample.seq % 2 == 0 { f64::NAN } else { 1.0e6 };
+                    cmd.voltage_v[..cmd.magnets as usize].fill(bad);
+                }
+                drop(sample);
+                if m.drop {
+                    continue;
+                }
+                if m.delay_ns > 0 {
+                    wait_from(received, m.delay_ns);
+                }
+                cmd.received_ns = received;
+                cmd.sent_ns = monotonic_ns();
+                ipc::send(&ports.command, Channel::Command, cmd)?;
+            }
+            None => {
+                match &ports.wake {
+                    Some(l) => {
+                        let _ = l.timed_wait(|_| {}, Duration::from_millis(50));
+                    }
+                    None => std::hint::spin_loop(),
+                }
+                let now = monotonic_ns();
+                if now > last_seen + silence_ns {
+                    // Quiet for a while: is the plant still there? (Its node is the only other
+                    // one of the run; a dead or missing plant ends this client.)
+                    if ipc::alive_nodes::<S>(&cfg.run) <= 1 {
+                        return Ok(Outcome::PlantGone);
+                    }
+                    faults.poll(&ports.control)?;
+                    last_seen = now;
+                }
+            }
+        }
+    }
+    Ok(Outcome::Ended)
+}

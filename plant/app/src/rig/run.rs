@@ -1,0 +1,686 @@
+//! The real-time loop: once per period publish the state, wait for the matching command until
+//! the deadline, rule on what acts, step the physics — on an absolute schedule.
+//!
+//! Overrun policy (written down, not accidental): a command not in by the deadline is a miss and
+//! the previous command is held for the period; a command for an earlier period is counted as a
+//! late reply and discarded, never applied out of order; if the plant falls more than a whole
+//! period behind its schedule it re-anchors (counted as overruns) rather than bursting.
+//!
+//! Stages, in the order of a run: [`prepare`] (pin, budget, deadline), [`super::attach`], then
+//! per period [`Rig::period`] = faults due → restarts and handshakes → wait → publish →
+//! [`Rig::await_reply`] → [`super::ruling::rule`] → step and observe → bookkeeping; finally
+//! [`Rig::finish`] (report) and [`super::cleanup`].
+
+use super::attach::attach;
+use super::clock::Clock;
+use super::config::{ControllerSource, Pace, RunConfig};
+use super::controller::{Attached, ControllerState};
+use super::faults::{Action, Event, FaultPlan};
+use super::link::PlantLink;
+use super::reply::{classify, Verdict};
+use super::ruling::{rule, Ruling, Situation};
+use super::spool::Spool;
+use super::status::{rss_kb, Monitor, Status};
+use super::supervisor::SupervisorThread;
+use super::{cleanup, RigError};
+use crate::output::timeseries::CsvRows;
+use maglev_controller::ControlLaw;
+use maglev_plant::closed_loop::ClosedLoop;
+use maglev_plant::model::Model;
+use maglev_plant::observe::{CarReading, Observer};
+use maglev_plant::simulation::Simulation;
+use maglev_shared::clock::{monotonic_ns, Schedule, Waiting};
+use maglev_shared::contract::RunId;
+use maglev_shared::faults::FaultDirective;
+use maglev_shared::ipc::Service;
+use maglev_shared::latency::{Histograms, LatencyRecorder, Metric, Percentiles};
+use maglev_shared::messages::{Command, ControllerSetup, StateSample};
+use maglev_shared::report::{LoopReport, ProcessReport, RunReport, Summary};
+use maglev_shared::rt::{self, RtOutcome};
+use std::io::Write;
+use std::time::Duration;
+
+pub struct RunOutcome {
+    pub summary: Summary,
+    pub report: RunReport,
+    pub latency: Histograms,
+    /// (fault, injected at, detected at, recovered at) for the plots.
+    pub windows: Vec<(String, f64, Option<f64>, Option<f64>)>,
+}
+
+/// The plant's own budget per period with `--no-physics` (ns).
+const NO_PHYSICS_BUDGET_NS: u64 = 5_000;
+
+/// Times a few hundred steps of the same model to set the default deadline.
+fn step_budget_ns(model: &Model) -> Result<u64, RigError> {
+    let mut probe = ClosedLoop::new(model.clone())?;
+    let mut costs = Vec::with_capacity(300);
+    for _ in 0..300 {
+        if probe.finished() {
+            break;
+        }
+        probe.control();
+        let t0 = monotonic_ns();
+        probe.step();
+        costs.push(monotonic_ns() - t0);
+    }
+    costs.sort_unstable();
+    let p99 = costs.get(costs.len() * 99 / 100).copied().unwrap_or(10_000);
+    // Twice the p99 plus the observation and the publish: 10 µs at the least.
+    Ok((2 * p99 + 5_000).max(10_000))
+}
+
+/// What the loop needs settled before it starts: the plant pinned and (if asked) real-time,
+/// its step budget and the reply deadline.
+struct Prepared {
+    rt: RtOutcome,
+    _dma: Option<std::fs::File>,
+    step_budget_ns: u64,
+    deadline_ns: u64,
+}
+
+fn prepare(model: &Model, cfg: &RunConfig) -> Result<Prepared, RigError> {
+    let mut plant_rt = RtOutcome::default();
+    if let Some(core) = cfg.plant_core {
+        rt::pin_to_core(core, &mut plant_rt);
+    }
+    let dma = cfg
+        .rt
+        .and_then(|(prio, dma)| rt::request_realtime(prio, dma, &mut plant_rt));
+    for r in &plant_rt.refusals {
+        eprintln!("maglev-plant: {r}");
+    }
+    // Without physics there is no step to budget for: only the publish and the bookkeeping.
+    let step_budget_ns = if cfg.physics {
+        step_budget_ns(model)?
+    } else {
+        NO_PHYSICS_BUDGET_NS
+    };
+    let deadline_ns = cfg.deadline_ns.unwrap_or_else(|| {
+        cfg.period_ns
+            .saturating_sub(step_budget_ns)
+            .max(cfg.period_ns / 4)
+    });
+    Ok(Prepared {
+        rt: plant_rt,
+        _dma: dma,
+        step_budget_ns,
+        deadline_ns,
+    })
+}
+
+fn waiting_name(w: Waiting) -> String {
+    match w {
+        Waiting::Sleep => "sleep".into(),
+        Waiting::Spin => "spin".into(),
+        Waiting::Hybrid { spin_ns } => format!("hybrid (spin {} µs)", spin_ns / 1000),
+    }
+}
+
+/// How a period's wait for the command ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reply {
+    Answered,
+    /// Nothing valid by the deadline (or the controller is not awaited).
+    Missed,
+}
+
+/// Everything the loop owns while it runs.
+struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
+    cfg: &'a RunConfig,
+    clock: C,
+    link: PlantLink<S>,
+    supervisor: SupervisorThread,
+    plan: FaultPlan,
+    directives: Vec<FaultDirective>,
+    setup: ControllerSetup,
+    ctl: ControllerState,
+    first_pid: u32,
+    monitor: Monitor,
+    sim: Simulation,
+    observer: Observer,
+    rows: Option<CsvRows<Spool<W>>>,
+    sample: StateSample,
+    /// The plant-side backup law runs in the shadow of the controller, on the same samples.
+    backup: ControlLaw,
+    backup_cmd: Command,
+    /// The last command applied (before the first answer: the nominal command).
+    held: Command,
+    zero: Command,
+    latency: LatencyRecorder<Status>,
+    step_cost: hdrhistogram::Histogram<u64>,
+    schedule: Schedule,
+    lp: LoopReport,
+    status: Status,
+    deadline_ns: u64,
+    hold_periods: u64,
+    magnets: usize,
+    supply_limit_v: f64,
+}
+
+/// Runs the scenario over iceoryx2 service type `S` against `clock`. The time history goes to
+/// `csv` (every `every`-th period), written by a thread of its own ([`Spool`]).
+pub fn run<S: Service, C: Clock, W: Write + Send + 'static>(
+    model: Model,
+    cfg: &RunConfig,
+    clock: C,
+    run_id: RunId,
+    csv: Option<W>,
+    every: u64,
+) -> Result<(RunOutcome, Option<W>), RigError> {
+    let rss_start_kb = rss_kb();
+    let prepared = prepare(&model, cfg)?;
+    // Started after pinning, so the supervisor (and the controller's fork) inherit the plant's
+    // core instead of landing on the controller's.
+    let supervisor = SupervisorThread::start::<S>()?;
+    let setup = model.controller_setup();
+    let plan = FaultPlan::new(&cfg.faults, model.dt_s);
+    let directives = plan.directives(cfg.fault_seed);
+    let link = PlantLink::<S>::create(run_id.clone())?;
+    let ctl = attach(&link, &supervisor, cfg, &setup, &directives)?;
+    let mut rig = Rig::new(
+        model,
+        cfg,
+        clock,
+        link,
+        supervisor,
+        plan,
+        directives,
+        setup,
+        ctl,
+        &prepared,
+        csv,
+        every,
+        rss_start_kb,
+    )?;
+    let ended = rig.run_periods()?;
+    rig.finish(ended, &prepared)
+}
+
+impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
+    #[allow(clippy::too_many_arguments)] // the parts of a run, each made by its own stage
+    fn new(
+        model: Model,
+        cfg: &'a RunConfig,
+        clock: C,
+        link: PlantLink<S>,
+        supervisor: SupervisorThread,
+        plan: FaultPlan,
+        directives: Vec<FaultDirective>,
+        setup: ControllerSetup,
+        ctl: ControllerState,
+        prepared: &Prepared,
+        csv: Option<W>,
+        every: u64,
+        rss_start_kb: u64,
+    ) -> Result<Self, RigError> {
+        let magnets = model.vehicle.magnets;
+        let supply_limit_v = model.control.supply_limit_v;
+        let sim = Simulation::new(model);
+        let mut observer = Observer::new(&sim, csv.is_some().then_some(every));
+        let mut rows = match csv {
+            Some(w) => Some(CsvRows::new(Spool::new(w)?, observer.record_spans())?),
+            None => None,
+        };
+        if let (Some(row), Some(w)) = (observer.observe(&sim), rows.as_mut()) {
+            w.write(row)?;
+        }
+        let mut sample = StateSample::default();
+        let backup = ControlLaw::new(&setup)?;
+        let mut held = Command::default();
+        sim.sample(&mut sample);
+        backup.clone().update(&sample, &mut held);
+        let first_pid = ctl.pid.expect("attached");
+        let monitor = Monitor::new(rss_start_kb, first_pid);
+        let start = clock.now_ns() + 1_000_000;
+        let latency = LatencyRecorder::new(
+            cfg.latency_log.as_deref(),
+            Some(monitor.on_interval(cfg.status)),
+            start,
+        )?;
+        Ok(Self {
+            lp: LoopReport {
+                period_ns: cfg.period_ns,
+                deadline_ns: prepared.deadline_ns,
+                step_budget_ns: prepared.step_budget_ns,
+                pace: cfg.pace.name().into(),
+                waiting: waiting_name(cfg.waiting),
+                ..LoopReport::default()
+            },
+            status: Status {
+                gap_min_m: f64::INFINITY,
+                ..Status::default()
+            },
+            deadline_ns: prepared.deadline_ns,
+            hold_periods: cfg.hold_ns / cfg.period_ns.max(1),
+            schedule: Schedule::starting_at(start, cfg.period_ns),
+            step_cost: hdrhistogram::Histogram::<u64>::new_with_bounds(1, 10_000_000_000, 3)
+                .expect("valid bounds"),
+            zero: Command {
+                magnets: magnets as u32,
+                ..Command::default()
+            },
+            backup_cmd: Command::default(),
+            cfg,
+            clock,
+            link,
+            supervisor,
+            plan,
+            directives,
+            setup,
+            ctl,
+            first_pid,
+            monitor,
+            sim,
+            observer,
+            rows,
+            sample,
+            backup,
+            held,
+            latency,
+            magnets,
+            supply_limit_v,
+        })
+    }
+
+    /// Every period until the scenario ends or a stop is asked for; how the run ended.
+    fn run_periods(&mut self) -> Result<&'static str, RigError> {
+        while !self.sim.finished() {
+            if rt::stop_requested() {
+                return Ok("interrupted");
+            }
+            self.period()?;
+        }
+        Ok("completed")
+    }
+
+    fn period(&mut self) -> Result<(), RigError> {
+        let period_start = self.schedule.current_ns();
+        let seq = self.sim.step_index();
+        let t_s = self.sim.time_s();
+        self.inject_faults(seq);
+        self.collect_restart();
+        let handshake = self.link.poll_handshake()?;
+        if let Some(Attached(pid)) =
+            self.ctl
+                .on_handshake(handshake, &self.link, &self.setup, &self.directives)?
+        {
+            self.monitor.set_controller(pid);
+        }
+        if self.cfg.pace == Pace::Realtime {
+            let woke = self.clock.wait_until(period_start);
+            self.latency
+                .record(Metric::WakeupLate, woke.saturating_sub(period_start));
+        }
+        self.sim.sample(&mut self.sample);
+        let sent = self.link.publish_state(&mut self.sample, self.cfg.notify)?;
+        let reply_deadline = match self.cfg.pace {
+            Pace::Realtime => period_start + self.deadline_ns,
+            Pace::Lockstep => sent + self.cfg.lockstep_timeout.as_nanos() as u64,
+        };
+        let late_wakeup = self.cfg.pace == Pace::Realtime && sent >= reply_deadline;
+        self.lp.late_wakeups += u64::from(late_wakeup);
+        let reply = self.await_reply(seq, t_s, sent, reply_deadline, late_wakeup)?;
+        let ruling = self.account(reply, seq, t_s);
+        self.step(ruling, seq)
+    }
+
+    /// The supervisor's faults due at this period (kill, restart).
+    fn inject_faults(&mut self, seq: u64) {
+        for (i, action) in self.plan.actions_at(seq).collect::<Vec<_>>() {
+            let now = self.clock.now_ns();
+            match action {
+                Action::Kill => {
+                    if let Some(c) = self.ctl.child.as_ref() {
+                        c.signal(libc::SIGKILL);
+                    }
+                }
+                Action::Restart => {
+                    if let ControllerSource::Spawn(spec) = &self.cfg.controller {
+                        if let Some(c) = self.ctl.child.as_mut() {
+                            if c.exited().is_none() {
+                                c.signal(libc::SIGKILL);
+                            }
+                        }
+                        self.supervisor.request_spawn(spec);
+                        self.ctl.pending_restart = Some(i);
+                    }
+                }
+            }
+            self.plan.set_injected_ns(i, now);
+        }
+        self.plan.mark_injections(seq, self.clock.now_ns());
+    }
+
+    /// A restarted controller's process, once the supervisor has started it.
+    fn collect_restart(&mut self) {
+        match self.supervisor.poll_spawned() {
+            Some(Ok((c, started_ns))) => {
+                if let Some(i) = self.ctl.pending_restart.take() {
+                    self.plan.set_injected_ns(i, started_ns);
+                }
+                // The old process (already killed) is reaped as it is dropped.
+                self.ctl.child = Some(c);
+            }
+            Some(Err(e)) => eprintln!("maglev-plant: restart failed: {e}"),
+            None => {}
+        }
+    }
+
+    /// Takes every command that arrives until this period is answered or its deadline passes.
+    fn await_reply(
+        &mut self,
+        seq: u64,
+        t_s: f64,
+        sent: u64,
+        reply_deadline: u64,
+        late_wakeup: bool,
+    ) -> Result<Reply, RigError> {
+        let awaiting = self.ctl.awaited();
+        let mut answered = false;
+        loop {
+            while let Some(received) = self.link.next_command()? {
+                let c = received.value;
+                let now = self.clock.now_ns();
+                match classify(&c, seq, answered, self.magnets, self.supply_limit_v) {
+                    Verdict::Answer => {
+                        self.held = c;
+                        answered = true;
+                        self.record_latency(&c, sent, now);
+                    }
+                    Verdict::Late => {
+                        self.lp.late_replies += 1;
+                        self.plan.event(Event::LateReply, seq, t_s, now);
+                    }
+                    Verdict::Invalid | Verdict::Unexpected => {
+                        self.lp.rejected_commands += 1;
+                        self.plan.event(Event::Rejected, seq, t_s, now);
+                    }
+                }
+            }
+            if answered || !awaiting {
+                break;
+            }
+            if self.clock.now_ns() >= reply_deadline {
+                if self.cfg.pace == Pace::Lockstep {
+                    return Err(RigError::ControllerLost(self.cfg.lockstep_timeout));
+                }
+                self.lp.deadline_misses += 1;
+                self.lp.misses_excluding_late_wakeups += u64::from(!late_wakeup);
+                break;
+            }
+            std::hint::spin_loop();
+        }
+        Ok(if answered {
+            Reply::Answered
+        } else {
+            Reply::Missed
+        })
+    }
+
+    fn record_latency(&mut self, c: &Command, sent: u64, now: u64) {
+        let l = &mut self.latency;
+        l.record(Metric::RoundTrip, now.saturating_sub(sent));
+        l.record(
+            Metric::PlantToController,
+            c.received_ns.saturating_sub(sent),
+        );
+        l.record(
+            Metric::ControllerCompute,
+            c.sent_ns.saturating_sub(c.received_ns),
+        );
+        l.record(Metric::ControllerToPlant, now.saturating_sub(c.sent_ns));
+    }
+
+    /// Books the period's reply against the controller and the fault plan, and rules on which
+    /// command acts.
+    fn account(&mut self, reply: Reply, seq: u64, t_s: f64) -> Ruling {
+        let now = self.clock.now_ns();
+        let answered = reply == Reply::Answered;
+        if answered {
+            self.ctl.consecutive_misses = 0;
+            self.plan.event(Event::Applied, seq, t_s, now);
+        } else {
+            self.ctl.consecutive_misses += 1;
+            if self.ctl.awaited() {
+                self.plan.event(Event::Miss, seq, t_s, now);
+                if self.ctl.is_gone::<S>(&self.link.run) {
+                    self.ctl.mark_lost();
+                    self.plan.event(Event::Lost, seq, t_s, now);
+                    self.supervisor.request_cleanup(&self.link.run);
+                } else if self.ctl.consecutive_misses == self.cfg.lost_after {
+                    self.plan.event(Event::Stalled, seq, t_s, now);
+                }
+            }
+        }
+        // The shadow backup law sees every sample, so it is ready when needed.
+        self.backup.update(&self.sample, &mut self.backup_cmd);
+        let situation = Situation {
+            answered,
+            lost: self.ctl.lost
+                || !self.ctl.attached
+                || self.ctl.consecutive_misses >= self.cfg.lost_after,
+            consecutive_misses: self.ctl.consecutive_misses,
+        };
+        let ruling = rule(situation, self.hold_periods, self.cfg.on_loss);
+        self.lp.held_periods += u64::from(ruling == Ruling::Held);
+        self.lp.backup_periods += u64::from(ruling == Ruling::Backup);
+        self.lp.zero_periods += u64::from(ruling == Ruling::Zero);
+        ruling
+    }
+
+    /// Steps the physics with the ruling's command, observes, and advances the schedule.
+    fn step(&mut self, ruling: Ruling, seq: u64) -> Result<(), RigError> {
+        let applied = match ruling {
+            Ruling::Controller | Ruling::Held => &self.held,
+            Ruling::Backup => &self.backup_cmd,
+            Ruling::Zero => &self.zero,
+        };
+        let t0 = self.clock.now_ns();
+        if self.cfg.physics {
+            self.sim.step(applied);
+            if let (Some(row), Some(w)) = (self.observer.observe(&self.sim), self.rows.as_mut()) {
+                w.write(row)?;
+            }
+        } else {
+            self.sim.step_frozen();
+        }
+        let t1 = self.clock.now_ns();
+        let _ = self.step_cost.record(t1 - t0);
+        if let Some(r) = CarReading::of(&self.sim) {
+            self.plan.observe(seq + 1, r.gap_z_min, r.a_l, r.contact);
+            self.status.gap_min_m = self.status.gap_min_m.min(r.gap_z_min);
+        }
+        self.lp.cycles += 1;
+        self.status.cycles = self.lp.cycles;
+        self.status.t_sim_s = self.sim.time_s();
+        self.status.misses = self.lp.deadline_misses;
+        self.status.late_replies = self.lp.late_replies;
+        self.latency.tick(t1, self.status);
+        self.schedule.advance(t1);
+        Ok(())
+    }
+
+    /// Ends the run: the controller told and stopped, the latency log closed, the report
+    /// assembled, the run's iceoryx2 files cleaned.
+    fn finish(self, ended: &str, prepared: &Prepared) -> Result<(RunOutcome, Option<W>), RigError> {
+        let Rig {
+            link,
+            mut ctl,
+            supervisor,
+            mut lp,
+            latency,
+            status,
+            schedule,
+            step_cost,
+            observer,
+            rows,
+            sim,
+            plan,
+            monitor,
+            cfg,
+            clock,
+            first_pid,
+            ..
+        } = self;
+        link.send_shutdown();
+        if let Some(c) = ctl.child.as_mut() {
+            c.stop(Duration::from_millis(500));
+        }
+        lp.overruns = schedule.overruns;
+        lp.controller_restarts = ctl.restarts;
+        let totals = latency.finish(clock.now_ns(), status)?;
+        lp.round_trip_ns = totals.percentiles(Metric::RoundTrip);
+        lp.plant_to_controller_ns = totals.percentiles(Metric::PlantToController);
+        lp.controller_compute_ns = totals.percentiles(Metric::ControllerCompute);
+        lp.controller_to_plant_ns = totals.percentiles(Metric::ControllerToPlant);
+        lp.wakeup_late_ns = totals.percentiles(Metric::WakeupLate);
+        lp.plant_step_ns = Percentiles::of(&step_cost);
+        let summary = observer.finish(&sim);
+        let csv = match rows.map(CsvRows::into_inner) {
+            Some(s) => {
+                lp.timeseries_waits = s.waits;
+                Some(s.finish()?)
+            }
+            None => None,
+        };
+        let report = RunReport {
+            run_id: link.run.to_string(),
+            loop_: lp,
+            vehicle: summary.vehicle.clone(),
+            faults: plan.records(),
+            processes: ProcessReport {
+                plant_pid: std::process::id(),
+                controller_pid: Some(first_pid),
+                plant_core: cfg.plant_core,
+                controller_core: cfg.controller_core,
+                plant_rt: prepared.rt.clone(),
+            },
+            ended: ended.into(),
+            duration_s: sim.time_s(),
+            memory: monitor.memory(),
+        };
+        drop(ctl);
+        drop(supervisor);
+        cleanup::after_run(link);
+        Ok((
+            RunOutcome {
+                summary,
+                report,
+                latency: totals,
+                windows: plan.windows(),
+            },
+            csv,
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::clock::WallClock;
+    use crate::rig::{ControllerSource, OnLoss, Pace, RunConfig};
+    use maglev_controller::client::{self, ClientConfig, Outcome};
+    use maglev_shared::ipc::Local;
+    use maglev_shared::scenario::Scenario;
+
+    fn config(pace: Pace) -> RunConfig {
+        RunConfig {
+            period_ns: 1_000_000,
+            deadline_ns: None,
+            pace,
+            waiting: Waiting::Hybrid { spin_ns: 200_000 },
+            controller: ControllerSource::External,
+            notify: true,
+            plant_core: None,
+            controller_core: None,
+            rt: None,
+            connect_timeout: Duration::from_secs(10),
+            lockstep_timeout: Duration::from_secs(10),
+            status: false,
+            latency_log: None,
+            faults: Vec::new(),
+            fault_seed: 1,
+            lost_after: 10,
+            on_loss: OnLoss::HoldThenBackup,
+            hold_ns: 20_000_000,
+            physics: true,
+        }
+    }
+
+    /// A whole loop in one process: the rig and the controller's client on iceoryx2's
+    /// process-local service, the client in a thread of its own.
+    fn run_in_process(tag: &str, pace: Pace) -> (RunOutcome, Vec<u8>) {
+        // One loop at a time: two spinning loops on two cores would measure each other.
+        static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+        let scenario = Scenario {
+            spans: 3,
+            duration_s: Some(0.3),
+            ..Scenario::default()
+        };
+        let model = Model::build(&scenario).unwrap();
+        let run_id = RunId::new(&format!("inproc-{tag}-{}", std::process::id())).unwrap();
+        let client_cfg = ClientConfig {
+            run: run_id.clone(),
+            wait: client::Wait::Spin,
+            connect_timeout: Duration::from_secs(10),
+            silence: Duration::from_secs(1),
+        };
+        let controller = std::thread::spawn(move || client::run::<Local>(&client_cfg));
+        let cfg = config(pace);
+        let clock = WallClock(cfg.waiting);
+        let (outcome, csv) =
+            super::run::<Local, _, _>(model, &cfg, clock, run_id, Some(Vec::new()), 1).unwrap();
+        assert_eq!(
+            controller.join().unwrap().unwrap(),
+            Outcome::Ended,
+            "the client ends with the run"
+        );
+        (outcome, csv.unwrap())
+    }
+
+    #[test]
+    fn a_whole_lockstep_loop_in_one_process_equals_the_offline_run() {
+        let (outcome, csv) = run_in_process("lockstep", Pace::Lockstep);
+        let l = &outcome.report.loop_;
+        assert_eq!(l.cycles, 300);
+        assert_eq!((l.deadline_misses, l.rejected_commands), (0, 0));
+        assert_eq!(outcome.report.ended, "completed");
+        let offline = ClosedLoop::summary(
+            Model::build(&Scenario {
+                spans: 3,
+                duration_s: Some(0.3),
+                ..Scenario::default()
+            })
+            .unwrap(),
+        )
+        .unwrap();
+        assert_eq!(
+            outcome.summary, offline,
+            "lockstep over iceoryx2 = in-process"
+        );
+        let text = String::from_utf8(csv).unwrap();
+        assert_eq!(
+            text.lines().count(),
+            1 + 301,
+            "a header, t = 0, and a row a period"
+        );
+    }
+
+    #[test]
+    fn a_real_time_loop_in_one_process_is_paced_and_answered() {
+        let started = std::time::Instant::now();
+        let (outcome, _) = run_in_process("realtime", Pace::Realtime);
+        let l = &outcome.report.loop_;
+        assert_eq!(l.cycles, 300);
+        assert!(
+            started.elapsed() >= Duration::from_millis(300),
+            "300 periods of 1 ms took {:?}",
+            started.elapsed()
+        );
+        // The machine may steal a few periods; the controller answers the rest.
+        assert!(l.round_trip_ns.count + l.deadline_misses >= 300, "{l:?}");
+        assert!(l.round_trip_ns.count > 200, "{l:?}");
+    }
+}
