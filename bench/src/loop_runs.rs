@@ -2,7 +2,7 @@
 //! `maglev-controller` itself: plant core 0, controller core 1), its `report.json` and its
 //! HdrHistogram interval log, whose intervals are merged across interleaved rounds.
 
-use crate::child::{run_logged, Bins};
+use crate::bins::{run_logged, Bins};
 use anyhow::{bail, Context, Result};
 use base64::Engine;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};

@@ -8,7 +8,7 @@
 //! - `throughput`: a study matrix in-process vs in lockstep over IPC;
 //! - `all` (the default): everything above.
 
-mod child;
+mod bins;
 mod harness;
 mod loop_runs;
 mod pacing;
@@ -221,7 +221,7 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
     Ok(())
 }
 
-fn latency(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<()> {
+fn latency(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<()> {
     let rounds = cli.rounds.unwrap_or(if cli.quick { 2 } else { 5 });
     let seconds = cli.seconds.unwrap_or(if cli.quick { 1.0 } else { 3.0 });
     let n = round_trip::variants().len();
@@ -256,7 +256,7 @@ fn latency(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<
     Ok(())
 }
 
-fn pacing(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<()> {
+fn pacing(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<()> {
     let rounds = cli.rounds.unwrap_or(if cli.quick { 1 } else { 2 });
     let seconds = cli.seconds.unwrap_or(if cli.quick { 1.0 } else { 3.0 });
     let cyc = if cli.quick { 2 } else { 5 };
@@ -280,7 +280,7 @@ fn pacing(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<(
     Ok(())
 }
 
-fn throughput(cli: &Cli, bins: &child::Bins, work: &Path, out: &mut Out) -> Result<()> {
+fn throughput(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<()> {
     let n = throughput::matrix(cli.quick).len();
     eprintln!("maglev-bench throughput: {n} cases × (simulate, lockstep)");
     let t = throughput::measure(bins, cli.quick, work)?;
@@ -312,7 +312,7 @@ fn main() -> Result<()> {
     let command = cli.command.as_ref().unwrap_or(&Cmd::All);
     let needs_bins = !matches!(command, Cmd::Step);
     let bins = if needs_bins {
-        Some(child::Bins::locate()?)
+        Some(bins::Bins::locate()?)
     } else {
         None
     };

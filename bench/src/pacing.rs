@@ -2,7 +2,7 @@
 //! --period-us 1000/200/100/50`): the plant's wake-up lateness, deadline misses and late
 //! wake-ups; beside it cyclictest on the same machine, when it is installed.
 
-use crate::child::{Bins, Child};
+use crate::bins::{Bins, Child};
 use crate::harness::new_hist;
 use crate::loop_runs::{self, LoopSpec};
 use crate::report::{us, Pcts, Table};
@@ -81,7 +81,10 @@ fn cyclictest(bin: &Path, interval_us: u64, seconds: u64, log: &Path) -> Result<
         .stdout(std::fs::File::create(&out)?)
         .stderr(std::fs::File::create(log)?);
     let mut child = Child::spawn(&mut cmd, "cyclictest")?;
-    let status = child.wait_timeout(Duration::from_secs(seconds + 30))?;
+    let status = child.wait_or_stop(
+        Duration::from_secs(seconds + 30),
+        maglev_plant_app::process::STOP_GRACE,
+    )?;
     let text = std::fs::read_to_string(&out)?;
     if !status.success() {
         anyhow::bail!(

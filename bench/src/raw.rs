@@ -2,7 +2,7 @@
 //! `pong` subcommand, pinned to core 1) while a thread of its own, pinned to core 0, pings
 //! through the shared [`harness`](crate::harness).
 
-use crate::child::{Bins, Child};
+use crate::bins::{Bins, Child};
 use crate::harness::{self, Counts, Pace, PingEnd};
 use crate::pingpong::{IoxPing, IoxPong};
 use crate::socket::{UdsPing, UdsPong};
@@ -56,7 +56,7 @@ pub struct PongArgs {
 
 /// The pong process.
 pub fn pong_main(a: &PongArgs) -> Result<()> {
-    crate::child::die_with_parent();
+    crate::bins::die_with_parent();
     let mut out = RtOutcome::default();
     rt::pin_to_core(a.core, &mut out);
     for r in &out.refusals {
@@ -132,7 +132,10 @@ fn drive<P: PingEnd>(
         hist,
     )?;
     harness::shutdown(ping);
-    let status = child.wait_timeout(Duration::from_secs(5))?;
+    let status = child.wait_or_stop(
+        Duration::from_secs(5),
+        maglev_plant_app::process::STOP_GRACE,
+    )?;
     if !status.success() {
         bail!("the pong process failed ({status})");
     }

@@ -3,7 +3,7 @@
 //! the same cores, paced at the same rate. Variants are interleaved round by round (the order
 //! rotating each round) and each variant's rounds merged, so machine drift hits all alike.
 
-use crate::child::Bins;
+use crate::bins::Bins;
 use crate::harness::{new_hist, Counts, Pace};
 use crate::loop_runs::{self, LoopSpec};
 use crate::raw::{self, PongWait, RawSpec, Transport};

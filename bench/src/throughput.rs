@@ -2,7 +2,7 @@
 //! against the same runs in lockstep over IPC (`maglev-plant run --pace lockstep`, plant and
 //! controller processes, every command awaited). The two are interleaved run by run.
 
-use crate::child::{run_logged, Bins};
+use crate::bins::{run_logged, Bins};
 use crate::report::Table;
 use anyhow::Result;
 use serde::Serialize;

@@ -1,10 +1,11 @@
 //! Helpers for end-to-end tests: build the real binaries once, run them with a watchdog, and
 //! read what they wrote.
 
+pub use maglev_plant_app::process::Child;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::process::{Command, ExitStatus, Output, Stdio};
 use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The profile directory the tests run from (`target/release` or `target/debug`).
 fn profile_dir() -> PathBuf {
@@ -96,55 +97,37 @@ pub fn plant() -> Command {
     c
 }
 
-/// Runs a command to completion, killing it if it outlives `limit` (a watchdog: these tests
-/// start real processes and must never hang CI).
-pub fn run_with_watchdog(mut cmd: Command, limit: Duration) -> Output {
-    let mut child = cmd
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawns");
-    let start = Instant::now();
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            break;
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let out = child.wait_with_output().expect("output");
-            panic!(
-                "watchdog: killed after {limit:?}; stderr:\n{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().expect("output")
+/// Runs a command to completion under a watchdog: these tests start real processes and must
+/// never hang CI. A process that outlives `limit` is stopped and the test fails with its stderr.
+pub fn run_with_watchdog(cmd: Command, limit: Duration) -> Output {
+    collect(start(cmd), limit)
 }
 
 /// Starts a command in the background with piped output.
 pub fn start(mut cmd: Command) -> Child {
-    cmd.stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawns")
+    cmd.stdout(Stdio::piped()).stderr(Stdio::piped());
+    let name = format!("{:?}", cmd.get_program());
+    Child::spawn(&mut cmd, &name).expect("spawns")
 }
 
-/// Waits for a background child, killing it after `limit`.
-pub fn finish(mut child: Child, limit: Duration) -> (ExitStatus, String) {
-    let start = Instant::now();
-    while child.try_wait().expect("wait").is_none() {
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
+/// Waits for a background child: its exit status and stderr. Fails the test if the watchdog had
+/// to stop it after `limit`.
+pub fn finish(child: Child, limit: Duration) -> (ExitStatus, String) {
+    let out = collect(child, limit);
+    (out.status, stderr(&out))
+}
+
+fn collect(child: Child, limit: Duration) -> Output {
+    match child.wait_with_output(limit) {
+        Ok(out) => out,
+        Err(maglev_plant_app::process::ChildError::Watchdog {
+            name,
+            limit_s,
+            stderr,
+            ..
+        }) => panic!("watchdog: {name} killed after {limit_s} s; stderr:\n{stderr}"),
+        Err(e) => panic!("{e}"),
     }
-    let out = child.wait_with_output().expect("output");
-    (
-        out.status,
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 pub fn stderr(o: &Output) -> String {

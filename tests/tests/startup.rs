@@ -26,7 +26,7 @@ fn short_run(id: &str, out: &std::path::Path) -> std::process::Output {
 }
 
 /// Starts a 4-span real-time run with run id `id` and returns once its loop is under way.
-fn start_long_run(id: &str, out: &std::path::Path) -> std::process::Child {
+fn start_long_run(id: &str, out: &std::path::Path) -> Child {
     let mut cmd = plant();
     cmd.args(["run", "--spans", "4", "--quiet", "--run-id", id, "--out"])
         .arg(out);
@@ -125,8 +125,7 @@ fn a_run_id_in_use_is_refused_and_ctrl_c_still_writes_the_report() {
     let err = stderr(&o);
     assert!(err.contains("already in use"), "{err}");
     // Ctrl-C on the first: both processes end, and the report of what ran is written.
-    // SAFETY: signalling our own child.
-    unsafe { libc::kill(first.id() as libc::pid_t, libc::SIGINT) };
+    first.signal(libc::SIGINT);
     let (status, err) = finish(first, LIMIT);
     assert!(status.success(), "{err}");
     let r = read_json(&dir.join("first/report.json"));
@@ -145,8 +144,7 @@ fn a_run_after_a_killed_run_starts_cleanly() {
     let dir = scratch("stale");
     let id = run_id("stale");
     let victim = start_long_run(&id, &dir.join("killed"));
-    // SAFETY: signalling our own child.
-    unsafe { libc::kill(victim.id() as libc::pid_t, libc::SIGKILL) };
+    victim.signal(libc::SIGKILL);
     let _ = finish(victim, LIMIT);
     std::thread::sleep(Duration::from_millis(300));
     assert!(

@@ -8,6 +8,8 @@
 //!   process, deadlines, faults, degraded modes, latency;
 //! - [`output`]: the output directory, the time history, the fault plots;
 //! - [`plot`]: dependency-free SVG charts;
+//! - [`process`]: the supervised child process (the controller, the bench's and the tests'
+//!   processes);
 //! - [`studies`]: the paper's numerical studies.
 
 pub mod cli;
@@ -15,5 +17,6 @@ pub mod commands;
 pub mod inputs;
 pub mod output;
 pub mod plot;
+pub mod process;
 pub mod rig;
 pub mod studies;

@@ -44,7 +44,7 @@ pub fn attach<S: Service>(
             Some(Handshake::Greeting(g)) if !g.accepted => {
                 // Let a refused controller read its answer and say why before it is stopped.
                 if let Some(c) = child.as_mut() {
-                    c.stop(Duration::from_secs(1));
+                    let _ = c.wait_or_stop(Duration::from_secs(1), Duration::from_secs(1));
                 }
                 return Err(g.refusal().into());
             }
@@ -73,7 +73,7 @@ fn exited_during_start_up(child: &mut Option<ControllerProcess>) -> Result<(), R
     if let Some(c) = child.as_mut() {
         if let Some(status) = c.exited() {
             return Err(RigError::ControllerExited {
-                pid: c.pid,
+                pid: c.pid(),
                 status: status.to_string(),
             });
         }

@@ -525,7 +525,8 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         } = self;
         link.send_shutdown();
         if let Some(c) = ctl.child.as_mut() {
-            c.stop(Duration::from_millis(500));
+            // It exits on the shutdown sample; one that does not is stopped.
+            let _ = c.wait_or_stop(Duration::from_millis(500), Duration::from_millis(500));
         }
         lp.overruns = schedule.overruns;
         lp.controller_restarts = ctl.restarts;

@@ -1,19 +1,20 @@
-//! The controller as a child process: started pinned to its core, tied to the plant's life
-//! (PR_SET_PDEATHSIG), stopped politely or killed, always reaped — no orphans, no zombies.
+//! The controller as a child process ([`crate::process::Child`]: tied to the plant's life,
+//! stopped politely or killed, always reaped), started and cleaned up after from a thread of its
+//! own so that neither fork/exec nor iceoryx2's cleanup runs on the real-time thread.
 
-use std::os::unix::process::CommandExt;
+use crate::process::{Child, ChildError};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Stdio};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SupervisorError {
     #[error("controller binary {0} not found: build it with `cargo build --release -p maglev-controller` (or `cargo build --release` for all), or pass --controller-bin PATH")]
     NotFound(PathBuf),
-    #[error("cannot start the controller {path}: {source}")]
+    #[error("cannot start the controller {path}")]
     Spawn {
         path: PathBuf,
-        source: std::io::Error,
+        #[source]
+        source: ChildError,
     },
 }
 
@@ -34,92 +35,20 @@ impl ControllerSpec {
     }
 }
 
-#[derive(Debug)]
-pub struct ControllerProcess {
-    child: Child,
-    pub pid: u32,
-    exit: Option<ExitStatus>,
-}
+/// The controller's process: a supervised child.
+pub type ControllerProcess = Child;
 
-impl ControllerProcess {
-    pub fn spawn(spec: &ControllerSpec) -> Result<Self, SupervisorError> {
-        if !Path::new(&spec.bin).exists() {
-            return Err(SupervisorError::NotFound(spec.bin.clone()));
-        }
-        let mut cmd = Command::new(&spec.bin);
-        cmd.args(&spec.args).stdin(Stdio::null());
-        // SAFETY: prctl is async-signal-safe; it only arms a signal for when the parent dies.
-        unsafe {
-            cmd.pre_exec(|| {
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                Ok(())
-            });
-        }
-        let child = cmd.spawn().map_err(|source| SupervisorError::Spawn {
-            path: spec.bin.clone(),
-            source,
-        })?;
-        Ok(Self {
-            pid: child.id(),
-            child,
-            exit: None,
-        })
+/// Starts the controller of `spec` (its stdin closed), tied to the calling thread's life.
+pub fn spawn_controller(spec: &ControllerSpec) -> Result<ControllerProcess, SupervisorError> {
+    if !Path::new(&spec.bin).exists() {
+        return Err(SupervisorError::NotFound(spec.bin.clone()));
     }
-
-    /// Sends `signal` to the process (a no-op once it has been reaped).
-    pub fn signal(&self, signal: libc::c_int) {
-        if self.exit.is_none() {
-            // SAFETY: signalling our own, not yet reaped child by pid.
-            unsafe { libc::kill(self.pid as libc::pid_t, signal) };
-        }
-    }
-
-    /// The exit status if the process has ended (reaping it).
-    pub fn exited(&mut self) -> Option<ExitStatus> {
-        if self.exit.is_none() {
-            self.exit = self.child.try_wait().ok().flatten();
-        }
-        self.exit
-    }
-
-    /// SIGKILL, then reap.
-    pub fn kill(&mut self) -> Option<ExitStatus> {
-        if self.exited().is_none() {
-            // SAFETY: signalling our own child by pid.
-            unsafe { libc::kill(self.pid as libc::pid_t, libc::SIGKILL) };
-            self.exit = self.child.wait().ok();
-        }
-        self.exit
-    }
-
-    /// Waits up to `grace` for the process to end by itself, then SIGTERM and another `grace`,
-    /// then SIGKILL. Always reaps.
-    pub fn stop(&mut self, grace: Duration) -> Option<ExitStatus> {
-        for signal in [None, Some(libc::SIGTERM)] {
-            if let Some(sig) = signal {
-                if self.exited().is_none() {
-                    // SAFETY: signalling our own child by pid.
-                    unsafe { libc::kill(self.pid as libc::pid_t, sig) };
-                }
-            }
-            let until = Instant::now() + grace;
-            while Instant::now() < until {
-                if let Some(s) = self.exited() {
-                    return Some(s);
-                }
-                std::thread::sleep(Duration::from_millis(2));
-            }
-        }
-        self.kill()
-    }
-}
-
-impl Drop for ControllerProcess {
-    fn drop(&mut self) {
-        self.kill();
-    }
+    let mut cmd = Command::new(&spec.bin);
+    cmd.args(&spec.args).stdin(Stdio::null());
+    Child::spawn(&mut cmd, "maglev-controller").map_err(|source| SupervisorError::Spawn {
+        path: spec.bin.clone(),
+        source,
+    })
 }
 
 enum Request {
@@ -153,7 +82,7 @@ impl SupervisorThread {
                 for r in incoming {
                     match r {
                         Request::Spawn(spec) => {
-                            let spawned = ControllerProcess::spawn(&spec)
+                            let spawned = spawn_controller(&spec)
                                 .map(|c| (c, maglev_shared::clock::monotonic_ns()));
                             if reply.send(spawned).is_err() {
                                 break;
