@@ -282,10 +282,10 @@ impl Pacing {
                 ),
                 (r.deadline_misses - r.misses_excluding_late_wakeups).to_string(),
                 r.misses_excluding_late_wakeups.to_string(),
-                us(w.p50_ns),
-                us(w.p99_ns),
-                us(w.p999_ns),
-                us(w.max_ns),
+                us(w.p50),
+                us(w.p99),
+                us(w.p999),
+                us(w.max),
                 cyc,
             ]);
         }

@@ -1,36 +1,45 @@
 //! Percentiles, Markdown tables and machine facts for the terminal, the README and the JSON.
 
 use hdrhistogram::Histogram;
+use maglev_shared::latency::Percentiles;
 use serde::Serialize;
 
-/// Percentiles of a histogram of nanoseconds (the JSON shape of every latency figure).
-#[derive(Debug, Clone, Copy, Default, Serialize)]
-pub struct Pcts {
-    pub count: u64,
-    pub p50_ns: u64,
-    pub p90_ns: u64,
-    pub p99_ns: u64,
-    pub p999_ns: u64,
-    pub p9999_ns: u64,
-    pub max_ns: u64,
-    pub mean_ns: f64,
-}
+/// Percentiles of a histogram of nanoseconds ([`Percentiles`], the one percentile type), as the
+/// bench's JSON writes every latency figure: each key with its unit (`p50_ns`, …, `mean_ns`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Pcts(pub Percentiles);
 
 impl Pcts {
     pub fn of(h: &Histogram<u64>) -> Self {
-        if h.is_empty() {
-            return Self::default();
+        Self(Percentiles::of(h))
+    }
+}
+
+impl std::ops::Deref for Pcts {
+    type Target = Percentiles;
+    fn deref(&self) -> &Percentiles {
+        &self.0
+    }
+}
+
+impl Serialize for Pcts {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let p = &self.0;
+        let mut m = s.serialize_map(Some(8))?;
+        m.serialize_entry("count", &p.count)?;
+        for (k, v) in [
+            ("p50_ns", p.p50),
+            ("p90_ns", p.p90),
+            ("p99_ns", p.p99),
+            ("p999_ns", p.p999),
+            ("p9999_ns", p.p9999),
+            ("max_ns", p.max),
+        ] {
+            m.serialize_entry(k, &v)?;
         }
-        Self {
-            count: h.len(),
-            p50_ns: h.value_at_quantile(0.5),
-            p90_ns: h.value_at_quantile(0.9),
-            p99_ns: h.value_at_quantile(0.99),
-            p999_ns: h.value_at_quantile(0.999),
-            p9999_ns: h.value_at_quantile(0.9999),
-            max_ns: h.max(),
-            mean_ns: h.mean(),
-        }
+        m.serialize_entry("mean_ns", &p.mean)?;
+        m.end()
     }
 }
 

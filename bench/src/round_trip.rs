@@ -234,8 +234,8 @@ impl RoundTrips {
     }
 
     pub fn ratios(&self) -> Vec<(&'static str, f64, Vec<f64>)> {
-        let p50: fn(&Pcts) -> u64 = |p| p.p50_ns;
-        let p99: fn(&Pcts) -> u64 = |p| p.p99_ns;
+        let p50: fn(&Pcts) -> u64 = |p| p.p50;
+        let p99: fn(&Pcts) -> u64 = |p| p.p99;
         let defs: [RatioDef; 10] = [
             ("loop_vs_raw_p50", "loop_physics_off", "iox_busy", p50),
             ("loop_vs_raw_p99", "loop_physics_off", "iox_busy", p99),
@@ -307,12 +307,12 @@ impl RoundTrips {
             };
             t.row(vec![
                 format!("`{}` {}", m.variant.name, m.variant.what),
-                us(p.p50_ns),
-                us(p.p90_ns),
-                us(p.p99_ns),
-                us(p.p999_ns),
-                us(p.p9999_ns),
-                us(p.max_ns),
+                us(p.p50),
+                us(p.p90),
+                us(p.p99),
+                us(p.p999),
+                us(p.p9999),
+                us(p.max),
                 p.count.to_string(),
                 note,
             ]);

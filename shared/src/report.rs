@@ -113,14 +113,57 @@ pub struct ProcessReport {
     pub plant_rt: crate::rt::RtOutcome,
 }
 
+/// What the plant detected of a fault (`report.json → faults[].kind`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Detected {
+    /// The fault left no trace.
+    #[default]
+    Undetected,
+    /// The controller's process is gone.
+    ControllerLost,
+    /// A living controller stopped answering (`lost_after` misses in a row).
+    ControllerStalled,
+    /// Replies missed their deadline.
+    DeadlineMisses,
+    /// Replies arrived for periods already past.
+    LateReplies,
+    /// Replies never came while the controller kept answering others.
+    DroppedReplies,
+    /// Replies with values the plant refused.
+    RejectedCommands,
+    /// A new controller's first command was applied.
+    ControllerRestart,
+}
+
+impl Detected {
+    /// The name in `report.json` and in plot file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Undetected => "undetected",
+            Self::ControllerLost => "controller_lost",
+            Self::ControllerStalled => "controller_stalled",
+            Self::DeadlineMisses => "deadline_misses",
+            Self::LateReplies => "late_replies",
+            Self::DroppedReplies => "dropped_replies",
+            Self::RejectedCommands => "rejected_commands",
+            Self::ControllerRestart => "controller_restart",
+        }
+    }
+}
+
+impl std::fmt::Display for Detected {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// One entry of the fault timeline (`report.json` → `"faults"`): an injected fault, or trouble
 /// the plant saw without one being injected.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct FaultRecord {
-    /// What was detected: `controller_lost`, `controller_stalled`, `deadline_misses`,
-    /// `late_replies`, `dropped_replies`, `rejected_commands`, `controller_restart`, or
-    /// `undetected` if the fault left no trace.
-    pub kind: String,
+    /// What was detected.
+    pub kind: Detected,
     /// The schedule entry (`kill@5`), or null for trouble nobody injected.
     pub injected: Option<String>,
     /// Simulated times of injection, detection (s).

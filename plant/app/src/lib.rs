@@ -16,6 +16,7 @@ pub mod cli;
 pub mod commands;
 pub mod inputs;
 pub mod output;
+pub mod parallel;
 pub mod plot;
 pub mod process;
 pub mod rig;

@@ -2,7 +2,7 @@
 //! it recovered, and what the car went through meanwhile.
 
 use maglev_shared::faults::{Fault, FaultDirective};
-use maglev_shared::report::FaultRecord;
+use maglev_shared::report::{Detected, FaultRecord};
 
 /// What the loop tells the plan about a period.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -210,13 +210,13 @@ impl FaultPlan {
             }
         };
         let kind = match (&entry.fault, event) {
-            (_, Event::Lost) => Some("controller_lost"),
-            (_, Event::Stalled) => Some("controller_stalled"),
-            (Fault::Restart { .. }, Event::Applied) => Some("controller_restart"),
-            (Fault::Delay { .. }, Event::LateReply | Event::Miss) => Some("late_replies"),
-            (Fault::Drop { .. }, Event::Miss) => Some("dropped_replies"),
-            (_, Event::Rejected) => Some("rejected_commands"),
-            (_, Event::Miss | Event::LateReply) => Some("deadline_misses"),
+            (_, Event::Lost) => Some(Detected::ControllerLost),
+            (_, Event::Stalled) => Some(Detected::ControllerStalled),
+            (Fault::Restart { .. }, Event::Applied) => Some(Detected::ControllerRestart),
+            (Fault::Delay { .. }, Event::LateReply | Event::Miss) => Some(Detected::LateReplies),
+            (Fault::Drop { .. }, Event::Miss) => Some(Detected::DroppedReplies),
+            (_, Event::Rejected) => Some(Detected::RejectedCommands),
+            (_, Event::Miss | Event::LateReply) => Some(Detected::DeadlineMisses),
             (_, Event::Applied) => None,
         };
         match (event, kind) {
@@ -224,7 +224,7 @@ impl FaultPlan {
                 let restart = matches!(entry.fault, Fault::Restart { .. });
                 if restart && entry.detected_seq.is_none() {
                     // A restart is "detected" when the new controller's first command is applied.
-                    detect(entry, "controller_restart", seq, t_s, now_ns);
+                    detect(entry, Detected::ControllerRestart, seq, t_s, now_ns);
                     entry.recovered_seq = Some(seq);
                     entry.record.recovered_at_s = Some(t_s);
                 } else if entry.detected_seq.is_some()
@@ -244,13 +244,14 @@ impl FaultPlan {
                 // A stall or loss outranks the misses that led to it.
                 // (Delayed, dropped or corrupt replies keep their name: that controller is alive
                 // and talking, even when too many go wrong in a row.)
-                let upgrade = matches!(kind, "controller_lost" | "controller_stalled")
-                    && entry.record.kind != "controller_lost"
-                    && matches!(entry.fault, Fault::Stall { .. } | Fault::Kill { .. });
+                let upgrade =
+                    matches!(kind, Detected::ControllerLost | Detected::ControllerStalled)
+                        && entry.record.kind != Detected::ControllerLost
+                        && matches!(entry.fault, Fault::Stall { .. } | Fault::Kill { .. });
                 if entry.detected_seq.is_none() {
                     detect(entry, kind, seq, t_s, now_ns);
                 } else if upgrade {
-                    entry.record.kind = kind.to_string();
+                    entry.record.kind = kind;
                 }
             }
             (_, None) => {}
@@ -309,16 +310,16 @@ impl FaultPlan {
 
 fn new_record(injected: Option<String>) -> FaultRecord {
     FaultRecord {
-        kind: "undetected".into(),
+        kind: Detected::Undetected,
         injected,
         min_gap_z: f64::INFINITY,
         ..FaultRecord::default()
     }
 }
 
-fn detect(e: &mut Entry, kind: &str, seq: u64, t_s: f64, now_ns: u64) {
+fn detect(e: &mut Entry, kind: Detected, seq: u64, t_s: f64, now_ns: u64) {
     e.detected_seq = Some(seq);
-    e.record.kind = kind.to_string();
+    e.record.kind = kind;
     e.record.detected_at_s = Some(t_s);
     e.record.detection_periods = Some(seq.saturating_sub(e.start_seq));
     e.record.detection_latency_ns = e.injected_ns.map(|i| now_ns.saturating_sub(i));
@@ -349,10 +350,10 @@ mod tests {
         p.set_injected_ns(1, 5_000);
         p.event(Event::Applied, 1520, 1.52, 25_000);
         let r = p.records();
-        assert_eq!(r[0].kind, "controller_lost");
+        assert_eq!(r[0].kind, Detected::ControllerLost);
         assert_eq!(r[0].detection_periods, Some(0));
         assert_eq!(r[0].detection_latency_ns, Some(1_000_000));
-        assert_eq!(r[1].kind, "controller_restart");
+        assert_eq!(r[1].kind, Detected::ControllerRestart);
         assert_eq!(r[1].detection_latency_ns, Some(20_000));
         assert_eq!(r[1].recovered_at_s, Some(1.52));
     }
@@ -366,7 +367,7 @@ mod tests {
         p.event(Event::Applied, 1500, 1.5, 0);
         p.event(Event::Applied, 2000, 2.0, 0);
         let r = &p.records()[0];
-        assert_eq!(r.kind, "rejected_commands");
+        assert_eq!(r.kind, Detected::RejectedCommands);
         assert_eq!(r.events, 2);
         assert_eq!(r.recovered_at_s, Some(2.0));
     }
@@ -379,8 +380,8 @@ mod tests {
         p.event(Event::Miss, 1200, 1.2, 0);
         p.event(Event::Rejected, 1300, 1.3, 0);
         let r = p.records();
-        assert_eq!((r[0].kind.as_str(), r[0].events), ("late_replies", 1));
-        assert_eq!((r[1].kind.as_str(), r[1].events), ("dropped_replies", 2));
+        assert_eq!((r[0].kind, r[0].events), (Detected::LateReplies, 1));
+        assert_eq!((r[1].kind, r[1].events), (Detected::DroppedReplies, 2));
     }
 
     #[test]
@@ -395,7 +396,7 @@ mod tests {
         let r = p.records();
         assert_eq!(r.len(), 1);
         assert_eq!(r[0].injected, None);
-        assert_eq!(r[0].kind, "controller_stalled");
+        assert_eq!(r[0].kind, Detected::ControllerStalled);
         assert_eq!(r[0].recovered_at_s, Some(0.04));
     }
 }

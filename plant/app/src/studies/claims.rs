@@ -2,7 +2,7 @@
 //! with the numbers it rests on. Each test is stated in `rule` so a reader can disagree with
 //! the threshold, not guess it.
 
-use super::{Excitation, Point};
+use super::jobs::{Excitation, Point};
 use serde::Serialize;
 use serde_json::{json, Value};
 

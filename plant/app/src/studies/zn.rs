@@ -3,7 +3,8 @@
 //! decaying. Each run starts the car 1 mm above its nominal gap over a rigid, smooth guideway
 //! and records the free response; the growth rate and period of the oscillation are fitted.
 
-use super::{vehicle_name, write_csv};
+use super::jobs::vehicle_name;
+use crate::output::csv::write_csv;
 use crate::plot::{Chart, Panel, Reference, Series};
 use anyhow::Result;
 use maglev_plant::car::VERTICAL;
