@@ -8,154 +8,30 @@ use crate::rig::{self, ControllerSource, OnLoss, Pace, RunConfig};
 use anyhow::{bail, Context, Result};
 use maglev_shared::clock::Waiting;
 use maglev_shared::contract::RunId;
+use maglev_shared::faults::Fault;
 use maglev_shared::ipc::Ipc;
+use maglev_shared::scenario::{Scenario, VehicleKind};
 
 pub fn run(args: RunArgs) -> Result<()> {
-    let mut scenario = args.scenario.resolve()?;
-    // One period = one integration step.
-    if let Some(p) = args.period_ns {
-        if p == 0 {
-            bail!("--period-us must be greater than 0");
-        }
-        let dt = p as f64 * 1e-9;
-        if args.scenario.dt.is_some_and(|d| (d - dt).abs() > 1e-12) {
-            bail!(
-                "--dt {} and --period-us {} disagree: in a run the step is the period",
-                args.scenario.dt.unwrap(),
-                p / 1000
-            );
-        }
-        scenario.dt_s = dt;
-    }
-    scenario.faults.extend(args.faults.iter().cloned());
-    scenario.validate()?;
-    let faults = scenario
-        .faults
-        .iter()
-        .map(|f| f.parse::<maglev_shared::faults::Fault>())
-        .collect::<Result<Vec<_>, _>>()?;
-    if args.lost_after == 0 {
-        bail!("--lost-after must be at least 1");
-    }
-    let period_ns = (scenario.dt_s * 1e9).round() as u64;
-    if period_ns == 0 {
-        bail!("the period must be at least 1 ns");
-    }
-    if let Some(d) = args.deadline_ns.filter(|&d| d > period_ns) {
-        bail!(
-            "--deadline-us {} is longer than the period ({} µs)",
-            d / 1000,
-            period_ns / 1000
-        );
-    }
-    if !matches!(
-        scenario.vehicle,
-        maglev_shared::scenario::VehicleKind::Mg1 | maglev_shared::scenario::VehicleKind::Mg2
-    ) {
-        bail!("a real-time run needs a controlled vehicle: --vehicle mg1 or mg2");
-    }
+    let scenario = scenario(&args)?;
     let run_id = match &args.run_id {
         Some(id) => RunId::new(id)?,
         None => RunId::generate(),
     };
     let model = crate::inputs::model(&scenario)?;
+    // Everything is checked before anything is written.
+    let mut cfg = config(&args, &scenario, &run_id)?;
     let dir = RunDir::create(&args.out)?;
     dir.write_scenario(&scenario)?;
+    cfg.latency_log = Some(dir.path("latency.hlog"));
     maglev_shared::rt::install_stop_handler();
-
-    let controller_core = (!args.no_pin).then_some(args.controller_core);
-    let controller = match args.controller {
-        ControllerArg::External => ControllerSource::External,
-        ControllerArg::Spawn => {
-            let mut a = vec![
-                "--run-id".to_string(),
-                run_id.to_string(),
-                "--wait".into(),
-                match args.controller_wait {
-                    ControllerWaitArg::Spin => "spin".into(),
-                    ControllerWaitArg::Event => "event".into(),
-                },
-                "--connect-timeout-s".into(),
-                args.connect_timeout_s.as_secs_f64().to_string(),
-            ];
-            if let Some(c) = controller_core {
-                a.extend(["--core".into(), c.to_string()]);
-            }
-            // A busy-polling SCHED_FIFO controller never sleeps, so the kernel's RT throttling
-            // (95 % of each second) stops it for 50 ms a second: measured here, ~45 misses a
-            // second at 1 kHz. Only a controller that sleeps on events gets SCHED_FIFO.
-            if args.rt && args.controller_wait == ControllerWaitArg::Event {
-                a.extend([
-                    "--rt".into(),
-                    "--rt-priority".into(),
-                    args.rt_priority.to_string(),
-                ]);
-                if args.dma_latency {
-                    a.push("--dma-latency".into());
-                }
-            } else if args.rt && !args.output.quiet {
-                eprintln!(
-                    "maglev-plant: --rt: SCHED_FIFO for the plant only; a spinning controller stays on the default scheduler (RT throttling would stop it 50 ms every second)"
-                );
-            }
-            ControllerSource::Spawn(ControllerSpec {
-                bin: args
-                    .controller_bin
-                    .clone()
-                    .unwrap_or_else(ControllerSpec::sibling_binary),
-                args: a,
-            })
-        }
-    };
-    let cfg = RunConfig {
-        period_ns,
-        deadline_ns: args.deadline_ns,
-        pace: match args.pace {
-            PaceArg::Realtime => Pace::Realtime,
-            PaceArg::Lockstep => Pace::Lockstep,
-        },
-        waiting: match args.waiting {
-            WaitingArg::Sleep => Waiting::Sleep,
-            WaitingArg::Spin => Waiting::Spin,
-            WaitingArg::Hybrid => Waiting::Hybrid {
-                spin_ns: args.spin_ns.unwrap_or_else(|| {
-                    let default = 200_000;
-                    if args.rt {
-                        default.min(period_ns / 2)
-                    } else {
-                        default
-                    }
-                }),
-            },
-        },
-        controller,
-        notify: args.controller_wait == ControllerWaitArg::Event
-            || args.controller == ControllerArg::External,
-        plant_core: (!args.no_pin).then_some(args.plant_core),
-        controller_core,
-        rt: args.rt.then_some((args.rt_priority, args.dma_latency)),
-        connect_timeout: args.connect_timeout_s,
-        lockstep_timeout: args.lockstep_timeout_s,
-        status: !args.output.quiet,
-        latency_log: Some(dir.path("latency.hlog")),
-        faults,
-        fault_seed: scenario.seed,
-        lost_after: args.lost_after,
-        on_loss: match args.on_loss {
-            OnLossArg::HoldThenBackup => OnLoss::HoldThenBackup,
-            OnLossArg::HoldThenZero => OnLoss::HoldThenZero,
-            OnLossArg::Zero => OnLoss::Zero,
-        },
-        hold_ns: args.hold.as_nanos() as u64,
-        physics: !args.no_physics,
-    };
     if !args.output.quiet {
         eprintln!(
             "maglev-plant run {run_id}: {} over {} spans at {} km/h, period {} µs, {} pace",
             scenario.vehicle.name(),
             scenario.spans,
             scenario.speed_kmh,
-            period_ns as f64 / 1e3,
+            cfg.period_ns as f64 / 1e3,
             cfg.pace.name()
         );
     }
@@ -181,4 +57,140 @@ pub fn run(args: RunArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The run's scenario: the scenario flags, the period as the step, the faults added.
+fn scenario(args: &RunArgs) -> Result<Scenario> {
+    let mut scenario = args.scenario.resolve()?;
+    // One period = one integration step.
+    if let Some(p) = args.period_ns {
+        if p == 0 {
+            bail!("--period-us must be greater than 0");
+        }
+        let dt = p as f64 * 1e-9;
+        if args.scenario.dt.is_some_and(|d| (d - dt).abs() > 1e-12) {
+            bail!(
+                "--dt {} and --period-us {} disagree: in a run the step is the period",
+                args.scenario.dt.unwrap(),
+                p / 1000
+            );
+        }
+        scenario.dt_s = dt;
+    }
+    scenario.faults.extend(args.faults.iter().cloned());
+    scenario.validate()?;
+    if !matches!(scenario.vehicle, VehicleKind::Mg1 | VehicleKind::Mg2) {
+        bail!("a real-time run needs a controlled vehicle: --vehicle mg1 or mg2");
+    }
+    Ok(scenario)
+}
+
+/// The loop's configuration from the flags (without a latency log: the caller adds it).
+fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConfig> {
+    let faults = scenario
+        .faults
+        .iter()
+        .map(|f| f.parse::<Fault>())
+        .collect::<Result<Vec<_>, _>>()?;
+    if args.lost_after == 0 {
+        bail!("--lost-after must be at least 1");
+    }
+    let period_ns = (scenario.dt_s * 1e9).round() as u64;
+    if period_ns == 0 {
+        bail!("the period must be at least 1 ns");
+    }
+    if let Some(d) = args.deadline_ns.filter(|&d| d > period_ns) {
+        bail!(
+            "--deadline-us {} is longer than the period ({} µs)",
+            d / 1000,
+            period_ns / 1000
+        );
+    }
+    Ok(RunConfig {
+        period_ns,
+        deadline_ns: args.deadline_ns,
+        pace: match args.pace {
+            PaceArg::Realtime => Pace::Realtime,
+            PaceArg::Lockstep => Pace::Lockstep,
+        },
+        waiting: match args.waiting {
+            WaitingArg::Sleep => Waiting::Sleep,
+            WaitingArg::Spin => Waiting::Spin,
+            WaitingArg::Hybrid => Waiting::Hybrid {
+                spin_ns: args.spin_ns.unwrap_or_else(|| {
+                    let default = 200_000;
+                    if args.rt {
+                        default.min(period_ns / 2)
+                    } else {
+                        default
+                    }
+                }),
+            },
+        },
+        controller: controller_source(args, run_id),
+        notify: args.controller_wait == ControllerWaitArg::Event
+            || args.controller == ControllerArg::External,
+        plant_core: (!args.no_pin).then_some(args.plant_core),
+        controller_core: (!args.no_pin).then_some(args.controller_core),
+        rt: args.rt.then_some((args.rt_priority, args.dma_latency)),
+        connect_timeout: args.connect_timeout_s,
+        lockstep_timeout: args.lockstep_timeout_s,
+        status: !args.output.quiet,
+        latency_log: None,
+        faults,
+        fault_seed: scenario.seed,
+        lost_after: args.lost_after,
+        on_loss: match args.on_loss {
+            OnLossArg::HoldThenBackup => OnLoss::HoldThenBackup,
+            OnLossArg::HoldThenZero => OnLoss::HoldThenZero,
+            OnLossArg::Zero => OnLoss::Zero,
+        },
+        hold_ns: args.hold.as_nanos() as u64,
+        physics: !args.no_physics,
+    })
+}
+
+/// Who provides the controller, and with which flags the plant starts it.
+fn controller_source(args: &RunArgs, run_id: &RunId) -> ControllerSource {
+    if args.controller == ControllerArg::External {
+        return ControllerSource::External;
+    }
+    let mut a = vec![
+        "--run-id".to_string(),
+        run_id.to_string(),
+        "--wait".into(),
+        match args.controller_wait {
+            ControllerWaitArg::Spin => "spin".into(),
+            ControllerWaitArg::Event => "event".into(),
+        },
+        "--connect-timeout-s".into(),
+        args.connect_timeout_s.as_secs_f64().to_string(),
+    ];
+    if !args.no_pin {
+        a.extend(["--core".into(), args.controller_core.to_string()]);
+    }
+    // A busy-polling SCHED_FIFO controller never sleeps, so the kernel's RT throttling (95 % of
+    // each second) stops it for 50 ms a second: measured here, ~45 misses a second at 1 kHz.
+    // Only a controller that sleeps on events gets SCHED_FIFO.
+    if args.rt && args.controller_wait == ControllerWaitArg::Event {
+        a.extend([
+            "--rt".into(),
+            "--rt-priority".into(),
+            args.rt_priority.to_string(),
+        ]);
+        if args.dma_latency {
+            a.push("--dma-latency".into());
+        }
+    } else if args.rt && !args.output.quiet {
+        eprintln!(
+            "maglev-plant: --rt: SCHED_FIFO for the plant only; a spinning controller stays on the default scheduler (RT throttling would stop it 50 ms every second)"
+        );
+    }
+    ControllerSource::Spawn(ControllerSpec {
+        bin: args
+            .controller_bin
+            .clone()
+            .unwrap_or_else(ControllerSpec::sibling_binary),
+        args: a,
+    })
 }

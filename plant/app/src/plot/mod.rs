@@ -34,6 +34,13 @@
 //!   last point of each column), so spikes stay visible and a 100 000-point series stays
 //!   a few tens of kB;
 //! - output is deterministic: the same chart gives the same string.
+//!
+//! Why not the `plotters` crate's SVG backend: measured on a probe of the fault plot (two
+//! panels, 1000 points each), plotters builds in 4 s and is deterministic too, but writes every
+//! point (60 kB for that probe; no per-pixel envelope), and the palette with dashes and shapes
+//! for greyscale, NaN breaks, marker-label rows and legends outside the frame would each be glue
+//! on top of it. This renderer is about 900 lines without its tests, has no dependency, and
+//! every figure the project has committed stays byte for byte as it was.
 
 mod render;
 mod style;

@@ -1,0 +1,92 @@
+//! The documents are checked against the tree and the code, so they cannot drift apart.
+
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ is in the workspace")
+        .to_path_buf()
+}
+
+fn readme() -> String {
+    std::fs::read_to_string(root().join("README.md")).expect("README.md")
+}
+
+/// The README's layout block: its indented lines from `## Layout` to the next heading.
+fn layout_block() -> Vec<String> {
+    let text = readme();
+    let start = text.find("## Layout").expect("a Layout section");
+    let rest = &text[start + 9..];
+    let end = rest.find("\n## ").unwrap_or(rest.len());
+    rest[..end]
+        .lines()
+        .filter(|l| l.starts_with("    "))
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn every_folder_the_readme_layout_names_exists_and_every_crate_is_named() {
+    let block = layout_block();
+    let named: Vec<String> = block
+        .iter()
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|w| w.ends_with('/'))
+        .map(str::to_string)
+        .collect();
+    assert!(named.len() >= 6, "{named:?}");
+    for d in &named {
+        assert!(
+            root().join(d).is_dir(),
+            "README names {d}, which does not exist"
+        );
+    }
+    // Every workspace member is in the layout.
+    let manifest = std::fs::read_to_string(root().join("Cargo.toml")).unwrap();
+    let members = manifest
+        .split("members = [")
+        .nth(1)
+        .and_then(|m| m.split(']').next())
+        .expect("workspace members");
+    for m in members.split(',').map(|m| m.trim().trim_matches('"')) {
+        assert!(
+            named.iter().any(|d| d.trim_end_matches('/') == m),
+            "workspace member {m} is not in the README's layout"
+        );
+    }
+}
+
+#[test]
+fn every_rig_stage_the_readme_names_is_a_module_of_the_rig() {
+    let block = layout_block().join(" ");
+    let rig = block
+        .split("the rig")
+        .nth(1)
+        .and_then(|r| r.split('(').nth(1))
+        .and_then(|r| r.split(')').next())
+        .expect("the rig's modules in parentheses");
+    let dir = root().join("plant/app/src/rig");
+    let mut named = Vec::new();
+    for word in rig.split(',').map(|w| w.trim()) {
+        let file = word.replace(' ', "_").replace("run_loop", "run");
+        assert!(
+            dir.join(format!("{file}.rs")).is_file(),
+            "README names the rig module '{word}', which is not plant/app/src/rig/{file}.rs"
+        );
+        named.push(file);
+    }
+    for e in std::fs::read_dir(&dir).unwrap().flatten() {
+        let name = e
+            .file_name()
+            .to_string_lossy()
+            .trim_end_matches(".rs")
+            .to_string();
+        if name != "mod" {
+            assert!(
+                named.contains(&name),
+                "rig module {name} is not in the README's layout"
+            );
+        }
+    }
+}
