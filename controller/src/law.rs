@@ -1,5 +1,6 @@
-//! The whole PI+LQR law of one car: a [`Pi`] per magnet for levitation and one [`LateralLqr`]
-//! gain pair for the lateral force (Eq. 28) and yaw moment (Eq. 29).
+//! The whole law of one car: levitation per magnet — the paper's PI on γ (Eq. 31) or the EMS
+//! state feedback ([`crate::ems`]) — and one lateral force (Eq. 28) and yaw moment (Eq. 29 as
+//! printed, or the EMS's yaw LQR), all with the gains the plant sent in the [`ControllerSetup`].
 //!
 //! What the lateral law feeds back is chosen by [`ControllerSetup::lateral_reference`]:
 //! - `Absolute`: the car's inertial lateral displacement and yaw, Eq. 28–29 read literally.
@@ -9,14 +10,16 @@
 //!   (Eq. 9), the fit returns `(u_lc, θ_z)` and the law is Eqs. 28–29; over a moving rail it
 //!   steers the car to follow the guideway instead of holding it in inertial space.
 //!
-//! With offsets centred on the midpoint (Σd_k = 0, every preset) the fit is
-//! `u = mean(δ_k)`, `θ = Σ d_k δ_k / Σ d_k²`; for other offsets the centred form below is the same
-//! least-squares fit. With K = 1 (or all magnets at one offset) yaw is unobservable: `θ = 0`.
+//! The fit, for any offsets: `θ = Σ w_k δ_k` with `w_k = (d_k − d̄)/Σ(d_j − d̄)²`, and
+//! `u = mean(δ_k) − d̄ θ`; for offsets centred on the midpoint (every preset) `u = mean(δ_k)`.
+//! With K = 1 (or all magnets at one offset) yaw is unobservable: `θ = 0`. The EMS integrals use
+//! the same fit on the gap errors.
 
-use maglev_shared::messages::{Command, ControllerSetup, StateSample};
+use maglev_shared::messages::{Command, ControllerSetup, StateSample, LAW_EMS, LAW_PAPER_PI};
 use maglev_shared::params::{LateralReference, MAX_MAGNETS};
 
-use crate::lqr::{LateralLqr, LqrError};
+use crate::design::ems_gains;
+use crate::ems::EmsLevitation;
 use crate::pi::{Pi, PiError};
 
 /// State weight k_w of the lateral LQR. Any positive value gives the same gains (only
@@ -36,14 +39,24 @@ pub enum LawError {
     Offset { index: usize, value: f64 },
     #[error("setup lateral_reference = {0} is unknown: 0 = guideway, 1 = absolute")]
     LateralReference(u32),
+    #[error("setup levitation_law = {0} is unknown: 0 = the paper's PI, 1 = EMS")]
+    LevitationLaw(u32),
     #[error("PI of the levitation loop: {0}")]
     Pi(#[from] PiError),
-    #[error("lateral LQR: {0}")]
-    Lqr(#[from] LqrError),
+    #[error("EMS feed-forward voltage V0 = {v0} V is outside the supply limit ±{limit_v} V")]
+    V0OutsideLimit { v0: f64, limit_v: f64 },
 }
 
-/// The control law of one car. All constants are computed in [`ControlLaw::new`]; [`update`]
-/// only reads the sample, advances the integrators and writes the command.
+/// How the magnets levitate.
+#[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)] // one per car, built once, never moved in the loop
+enum Levitation {
+    Paper([Pi; MAX_MAGNETS]),
+    Ems(EmsLevitation),
+}
+
+/// The control law of one car. Everything is taken from the setup in [`ControlLaw::new`];
+/// [`update`] only reads the sample, advances the integrators and writes the command.
 ///
 /// [`update`]: ControlLaw::update
 #[derive(Debug, Clone)]
@@ -51,13 +64,7 @@ pub struct ControlLaw {
     setup: ControllerSetup,
     magnets: usize,
     reference: LateralReference,
-    pi: [Pi; MAX_MAGNETS],
-    lqr: LateralLqr,
-    /// `(G1, G2)` of `g = −(G1 u + G2 u̇)`.
-    g1: f64,
-    g2: f64,
-    /// `−Ψ0·h_y0`: balances the static guidance force K·G_y0 (Eq. 26).
-    static_force_n: f64,
+    levitation: Levitation,
     /// Mean magnet offset d̄ (m).
     mean_offset_m: f64,
     /// `(d_k − d̄)/Σ(d_j − d̄)²` (1/m): θ = Σ w_k δ_k.
@@ -65,7 +72,7 @@ pub struct ControlLaw {
 }
 
 impl ControlLaw {
-    /// Validates the setup and precomputes gains and fit weights.
+    /// Validates the setup and prepares the integrators and the fit.
     pub fn new(setup: &ControllerSetup) -> Result<Self, LawError> {
         let k = setup.magnets as usize;
         if k == 0 || k > MAX_MAGNETS {
@@ -78,17 +85,27 @@ impl ControlLaw {
         };
         for (name, value) in [
             ("period_s", setup.period_s),
-            ("mass_kg", setup.mass_kg),
-            ("car_length_m", setup.car_length_m),
+            ("supply_limit_v", setup.supply_limit_v),
         ] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(LawError::NotPositive { name, value });
             }
         }
         for (name, value) in [
-            ("psi0_n_per_m", setup.psi0_n_per_m),
-            ("psi_extra_n_per_m", setup.psi_extra_n_per_m),
+            ("lateral_static_n", setup.lateral_static_n),
+            ("lateral_gain_n_per_m", setup.lateral_gain_n_per_m),
+            (
+                "lateral_rate_gain_n_s_per_m",
+                setup.lateral_rate_gain_n_s_per_m,
+            ),
+            ("yaw_scale_m", setup.yaw_scale_m),
+            ("yaw_gain", setup.yaw_gain),
+            ("yaw_rate_gain", setup.yaw_rate_gain),
             ("gap_y0_m", setup.gap_y0_m),
+            ("k_gap_v_per_m", setup.k_gap_v_per_m),
+            ("k_gap_rate_v_s_per_m", setup.k_gap_rate_v_s_per_m),
+            ("k_flux_v_m_per_a", setup.k_flux_v_m_per_a),
+            ("k_integral_v_per_m_s", setup.k_integral_v_per_m_s),
         ] {
             if !value.is_finite() {
                 return Err(LawError::NotFinite { name, value });
@@ -98,38 +115,57 @@ impl ControlLaw {
         if let Some((index, &value)) = offsets.iter().enumerate().find(|(_, d)| !d.is_finite()) {
             return Err(LawError::Offset { index, value });
         }
-
-        let pi = Pi::new(
-            setup.kp,
-            setup.ki,
-            setup.period_s,
-            setup.supply_limit_v,
-            setup.voltage0_v,
-            setup.gamma_z0,
-        )?;
-        let psi = setup.psi0_n_per_m + setup.psi_extra_n_per_m;
-        let lqr = LateralLqr::new(setup.mass_kg, psi, LQR_STATE_WEIGHT)?;
-        let (g1, g2) = lqr.gains();
-
         let mean_offset_m = offsets.iter().sum::<f64>() / k as f64;
         let spread: f64 = offsets.iter().map(|d| (d - mean_offset_m).powi(2)).sum();
+        let scale = offsets.iter().fold(0.0f64, |m, d| m.max(d * d));
         let mut yaw_weight = [0.0; MAX_MAGNETS];
+        let mut centred = [0.0; MAX_MAGNETS];
         // Below this the offsets are one point (to rounding): yaw cannot be fitted.
-        if spread > 1e-12 * setup.car_length_m * setup.car_length_m {
-            for (w, d) in yaw_weight.iter_mut().zip(offsets) {
+        if spread > 1e-12 * scale {
+            for ((w, c), d) in yaw_weight.iter_mut().zip(&mut centred).zip(offsets) {
                 *w = (d - mean_offset_m) / spread;
+                *c = d - mean_offset_m;
             }
         }
-
+        let levitation = match setup.levitation_law {
+            LAW_PAPER_PI => {
+                let pi = Pi::new(
+                    setup.kp,
+                    setup.ki,
+                    setup.period_s,
+                    setup.supply_limit_v,
+                    setup.voltage0_v,
+                    setup.gamma_z0,
+                )?;
+                Levitation::Paper([pi; MAX_MAGNETS])
+            }
+            LAW_EMS => {
+                for (name, value) in [("gap_z0_m", setup.gap_z0_m), ("gamma_z0", setup.gamma_z0)] {
+                    if !(value.is_finite() && value > 0.0) {
+                        return Err(LawError::NotPositive { name, value });
+                    }
+                }
+                if setup.voltage0_v.is_nan() || setup.voltage0_v.abs() > setup.supply_limit_v {
+                    return Err(LawError::V0OutsideLimit {
+                        v0: setup.voltage0_v,
+                        limit_v: setup.supply_limit_v,
+                    });
+                }
+                Levitation::Ems(EmsLevitation::new(
+                    ems_gains(setup),
+                    (setup.gap_z0_m, setup.gamma_z0, setup.voltage0_v),
+                    setup.supply_limit_v,
+                    setup.period_s,
+                    centred,
+                ))
+            }
+            other => return Err(LawError::LevitationLaw(other)),
+        };
         Ok(Self {
             setup: *setup,
             magnets: k,
             reference,
-            pi: [pi; MAX_MAGNETS],
-            lqr,
-            g1,
-            g2,
-            static_force_n: -setup.psi0_n_per_m * setup.gap_y0_m,
+            levitation,
             mean_offset_m,
             yaw_weight,
         })
@@ -137,21 +173,29 @@ impl ControlLaw {
 
     /// One control period.
     ///
-    /// `sample` is the state at the start of the period; the command written into `cmd` is held
-    /// by the plant over that whole period (zero-order hold), and the PI integrals advance by one
+    /// `sample` is the state at the start of the period; the plant applies the command written
+    /// into `cmd` from when it arrives (docs/PROTOCOL.md), and the integrals advance by one
     /// period. Writes `voltage_v[..K]` (entries beyond K are zeroed), `lateral_force_n`,
     /// `yaw_moment_nm`, `magnets = K` and `answers_seq = sample.seq`; leaves the timestamps
     /// (`received_ns`, `sent_ns`) to the caller. K is the setup's; `sample.magnets` is not read.
     /// Allocation-free and deterministic.
     pub fn update(&mut self, sample: &StateSample, cmd: &mut Command) {
         let k = self.magnets;
-        for ((pi, m), v) in self
-            .pi
-            .iter_mut()
-            .zip(&sample.magnet[..k])
-            .zip(&mut cmd.voltage_v[..k])
-        {
-            *v = pi.update(m.gap_z_m, m.current_a);
+        match &mut self.levitation {
+            Levitation::Paper(pi) => {
+                for ((pi, m), v) in pi
+                    .iter_mut()
+                    .zip(&sample.magnet[..k])
+                    .zip(&mut cmd.voltage_v[..k])
+                {
+                    *v = pi.update(m.gap_z_m, m.current_a);
+                }
+            }
+            Levitation::Ems(ems) => ems.update(
+                &sample.magnet[..k],
+                &self.yaw_weight[..k],
+                &mut cmd.voltage_v[..k],
+            ),
         }
         cmd.voltage_v[k..].fill(0.0);
 
@@ -164,9 +208,10 @@ impl ControlLaw {
             ),
             LateralReference::Guideway => self.fit_guideway(sample),
         };
-
-        cmd.lateral_force_n = self.static_force_n - (self.g1 * u + self.g2 * u_rate);
-        cmd.yaw_moment_nm = -self.setup.car_length_m * (self.g1 * theta + self.g2 * theta_rate);
+        let s = &self.setup;
+        cmd.lateral_force_n = s.lateral_static_n
+            - (s.lateral_gain_n_per_m * u + s.lateral_rate_gain_n_s_per_m * u_rate);
+        cmd.yaw_moment_nm = -s.yaw_scale_m * (s.yaw_gain * theta + s.yaw_rate_gain * theta_rate);
         cmd.magnets = k as u32;
         cmd.answers_seq = sample.seq;
     }
@@ -195,19 +240,28 @@ impl ControlLaw {
         &self.setup
     }
 
-    /// The lateral regulator in use (Ψ = Ψ0 + ψ).
-    pub fn lqr(&self) -> &LateralLqr {
-        &self.lqr
+    /// The K per-magnet PI states (the paper's law; empty for the EMS law).
+    pub fn pi(&self) -> &[Pi] {
+        match &self.levitation {
+            Levitation::Paper(pi) => &pi[..self.magnets],
+            Levitation::Ems(_) => &[],
+        }
     }
 
-    /// The K per-magnet PI states.
-    pub fn pi(&self) -> &[Pi] {
-        &self.pi[..self.magnets]
+    /// The EMS levitation's state, if this is the EMS law.
+    pub fn ems(&self) -> Option<&EmsLevitation> {
+        match &self.levitation {
+            Levitation::Ems(e) => Some(e),
+            Levitation::Paper(_) => None,
+        }
     }
 
     /// Restarts every integrator at 0 (the equilibrium start).
     pub fn reset(&mut self) {
-        self.pi.iter_mut().for_each(Pi::reset);
+        match &mut self.levitation {
+            Levitation::Paper(pi) => pi.iter_mut().for_each(Pi::reset),
+            Levitation::Ems(e) => e.reset(),
+        }
     }
 }
 
@@ -239,7 +293,12 @@ mod tests {
         let v = VehicleParams::preset(preset);
         let mut c = ControlParams::preset(preset, GainSet::Paper);
         c.lateral_reference = reference;
-        ControllerSetup::new(&v, &c, 0.001)
+        crate::design::setup(&v, &c, 0.001, &crate::design::Levitation::PaperPi).unwrap()
+    }
+
+    /// Ψ = Ψ0 + ψ of the preset (Eq. 28).
+    fn psi_of(p: VehiclePreset) -> f64 {
+        1.25 * VehicleParams::preset(p).psi0()
     }
 
     /// The operating point: every magnet at (h_z0, i0, h_y0), car at rest.
@@ -284,8 +343,11 @@ mod tests {
         for p in [VehiclePreset::Mg1, VehiclePreset::Mg2] {
             let s = setup(p, LateralReference::Guideway);
             let law = ControlLaw::new(&s).unwrap();
-            let psi = 1.25 * VehicleParams::preset(p).psi0();
-            let (g1, g2) = law.lqr().gains();
+            let psi = psi_of(p);
+            let (g1, g2) = (
+                law.setup().lateral_gain_n_per_m,
+                law.setup().lateral_rate_gain_n_s_per_m,
+            );
             assert!(((g1 - psi) / psi).abs() < 1e-9);
             let g2c = (2.0 * 21_000.0 * psi).sqrt();
             assert!(((g2 - g2c) / g2c).abs() < 1e-9);
@@ -311,7 +373,7 @@ mod tests {
             assert_eq!((cmd.received_ns, cmd.sent_ns), (7, 9));
             assert!(cmd.voltage_v[..6].iter().all(|&v| v == 25.0));
             assert!(cmd.voltage_v[6..].iter().all(|&v| v == 0.0));
-            let static_force = -s.psi0_n_per_m * s.gap_y0_m;
+            let static_force = s.lateral_static_n;
             assert!(close(cmd.lateral_force_n, static_force, 3000.0));
             assert!(cmd.yaw_moment_nm.abs() < 1e-9);
         }
@@ -341,9 +403,9 @@ mod tests {
             absolute.lateral_reference = 1;
             let mut law_g = ControlLaw::new(&guide).unwrap();
             let mut law_a = ControlLaw::new(&absolute).unwrap();
-            let psi = guide.psi0_n_per_m + guide.psi_extra_n_per_m;
-            let c = (2.0 * guide.mass_kg * psi).sqrt();
-            let l = guide.car_length_m;
+            let psi = psi_of(VehiclePreset::Mg1);
+            let c = (2.0 * 21_000.0 * psi).sqrt();
+            let l = 15.0;
             for (u, du, th, dth) in states {
                 // A single magnet cannot see yaw; the Absolute law can.
                 let (th, dth) = if guide.magnets == 1 {
@@ -355,7 +417,7 @@ mod tests {
                 let (mut cg, mut ca) = (Command::default(), Command::default());
                 law_g.update(&sample, &mut cg);
                 law_a.update(&sample, &mut ca);
-                let g28 = -guide.psi0_n_per_m * guide.gap_y0_m - psi * u - c * du;
+                let g28 = guide.lateral_static_n - psi * u - c * du;
                 let m29 = -l * (psi * th + c * dth);
                 let (fs, ms) = (1e4, 1e5); // N, N·m: the scale of these commands
                 assert!(
@@ -392,11 +454,7 @@ mod tests {
         sample.car.lateral_m = 5e-3;
         let mut cmd = Command::default();
         law.update(&sample, &mut cmd);
-        assert!(close(
-            cmd.lateral_force_n,
-            -s.psi0_n_per_m * s.gap_y0_m,
-            3000.0
-        ));
+        assert!(close(cmd.lateral_force_n, s.lateral_static_n, 3000.0));
         assert!(cmd.yaw_moment_nm.abs() < 1e-9);
     }
 
@@ -499,12 +557,16 @@ mod tests {
         check(&|s| s.magnets = 0, "0 magnets");
         check(&|s| s.magnets = 33, "33 magnets");
         check(&|s| s.period_s = 0.0, "period_s = 0");
-        check(&|s| s.mass_kg = -1.0, "mass_kg = -1");
+        check(&|s| s.supply_limit_v = -1.0, "supply_limit_v = -1");
         check(&|s| s.kp = f64::INFINITY, "kp = inf");
         check(&|s| s.supply_limit_v = 10.0, "V0 = 25");
         check(&|s| s.offset_m[3] = f64::NAN, "offset_m[3]");
         check(&|s| s.lateral_reference = 7, "lateral_reference = 7");
-        check(&|s| s.psi0_n_per_m = -2.0e6, "psi_n_per_m");
+        check(
+            &|s| s.lateral_gain_n_per_m = f64::NAN,
+            "lateral_gain_n_per_m",
+        );
+        check(&|s| s.levitation_law = 9, "levitation_law = 9");
         check(&|s| s.gamma_z0 = 0.0, "gamma0 = 0");
     }
 

@@ -75,6 +75,15 @@ pub enum RiccatiError {
     Inaccurate { residual: f64 },
     #[error("computed P does not stabilise the closed loop: eigenvalue with real part {max_real_part:e}")]
     NotStabilizing { max_real_part: f64 },
+    #[error("the discrete Riccati iteration did not converge in {iterations} steps (last relative change {relative_change:e}): (A, B) not stabilisable or (A, Q) with an undetectable mode on the unit circle")]
+    NoDiscreteConvergence {
+        iterations: usize,
+        relative_change: f64,
+    },
+    #[error(
+        "computed P does not stabilise the sampled closed loop: eigenvalue of modulus {max_abs}"
+    )]
+    NotStabilizingDiscrete { max_abs: f64 },
 }
 
 /// Stabilising solution `P` (symmetric, `n × n`) of `A'P + PA − P B R⁻¹ B' P + Q = 0`,
@@ -170,6 +179,126 @@ pub fn relative_residual(
     let psp = p * s * p;
     let res = &atp + &pa - &psp + q;
     let scale = norm1(&atp) + norm1(&pa) + norm1(&psp) + norm1(q);
+    if scale == 0.0 {
+        0.0
+    } else {
+        norm1(&res) / scale
+    }
+}
+
+/// Doubling steps allowed for the DARE; each squares the contraction, so ~60 cover any loop.
+const MAX_DOUBLINGS: usize = 200;
+
+/// Stabilising solution `P` of the discrete algebraic Riccati equation (DARE)
+///
+/// ```text
+/// P = A'PA − A'PB (R + B'PB)⁻¹ B'PA + Q
+/// ```
+///
+/// by the structure-preserving doubling algorithm (Chu, Fan and Lin 2004): from `A₀ = A`,
+/// `G₀ = B R⁻¹ B'`, `H₀ = Q`, each step `W = I + G H`, `A ← A W⁻¹ A`, `G ← G + A W⁻¹ G A'`,
+/// `H ← H + A' H W⁻¹ A`, and `H → P` quadratically. It needs no stabilising initial gain (the
+/// magnet is open-loop unstable). As with [`solve_care`], the result is checked: relative
+/// residual, and every eigenvalue of the closed loop `A − B K` inside the unit circle.
+pub fn solve_dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, RiccatiError> {
+    let n = a.nrows();
+    let m = b.ncols();
+    check_shape("A", a, n, n)?;
+    check_shape("B", b, n, m)?;
+    check_shape("Q", q, n, n)?;
+    check_shape("R", r, m, m)?;
+    if n == 0 {
+        return Err(RiccatiError::Empty { name: "A" });
+    }
+    if m == 0 {
+        return Err(RiccatiError::Empty { name: "B" });
+    }
+    for (name, mat) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
+        check_finite(name, mat)?;
+    }
+    check_symmetric("Q", q)?;
+    check_symmetric("R", r)?;
+    let r_chol = r
+        .clone()
+        .cholesky()
+        .ok_or(RiccatiError::RNotPositiveDefinite)?;
+    let identity = DMatrix::<f64>::identity(n, n);
+    let (mut ak, mut gk, mut hk) = (
+        a.clone(),
+        symmetrize(&(b * r_chol.solve(&b.transpose()))),
+        q.clone(),
+    );
+    let mut change = f64::INFINITY;
+    for _ in 0..MAX_DOUBLINGS {
+        let w = (&identity + &gk * &hk).lu().try_inverse().ok_or(
+            RiccatiError::NoDiscreteConvergence {
+                iterations: 0,
+                relative_change: change,
+            },
+        )?;
+        let a_next = &ak * &w * &ak;
+        let g_next = symmetrize(&(&gk + &ak * &w * &gk * ak.transpose()));
+        let h_next = symmetrize(&(&hk + ak.transpose() * &hk * &w * &ak));
+        if h_next.iter().any(|x| !x.is_finite()) {
+            break;
+        }
+        change = norm1(&(&h_next - &hk)) / norm1(&h_next).max(f64::MIN_POSITIVE);
+        (ak, gk, hk) = (a_next, g_next, h_next);
+        if change < CONVERGED_BELOW {
+            let p = hk;
+            let residual = dare_residual(a, b, q, r, &p);
+            if residual.is_nan() || residual > RESIDUAL_TOLERANCE {
+                return Err(RiccatiError::Inaccurate { residual });
+            }
+            let k = dare_gain(a, b, r, &p).ok_or(RiccatiError::RNotPositiveDefinite)?;
+            let max_abs = (a - b * k)
+                .complex_eigenvalues()
+                .iter()
+                .map(|z| z.norm())
+                .fold(0.0, f64::max);
+            if max_abs.is_nan() || max_abs >= 1.0 {
+                return Err(RiccatiError::NotStabilizingDiscrete { max_abs });
+            }
+            return Ok(p);
+        }
+    }
+    Err(RiccatiError::NoDiscreteConvergence {
+        iterations: MAX_DOUBLINGS,
+        relative_change: change,
+    })
+}
+
+/// The state-feedback gain `K = (R + B'PB)⁻¹ B'PA` of a DARE solution (`u = −K x`).
+pub fn dare_gain(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> Option<DMatrix<f64>> {
+    let btp = b.transpose() * p;
+    (r + &btp * b).cholesky().map(|c| c.solve(&(btp * a)))
+}
+
+/// Relative residual of a DARE solution, on the scale of its terms.
+pub fn dare_residual(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> f64 {
+    let Some(k) = dare_gain(a, b, r, p) else {
+        return f64::NAN;
+    };
+    let apa = a.transpose() * p * a;
+    let coupling = a.transpose() * p * b * &k;
+    let res = &apa - &coupling + q - p;
+    let scale = norm1(&apa) + norm1(&coupling) + norm1(q) + norm1(p);
     if scale == 0.0 {
         0.0
     } else {
@@ -409,5 +538,47 @@ mod tests {
         assert!(e.to_string().contains("(1, 0)"), "{e}");
         let e = solve_care(&a, &q, &q, &DMatrix::from_element(1, 1, 1.0)).unwrap_err();
         assert!(e.to_string().contains("R is 1×1, expected 2×2"), "{e}");
+    }
+
+    #[test]
+    fn dare_scalar_closed_form_and_an_unstable_sampled_plant() {
+        // Scalar: p = a²p − a²p²b²/(r + b²p) + q has a closed-form positive root.
+        let (a, b, q, r) = (1.2f64, 0.5f64, 2.0f64, 3.0f64);
+        let p = solve_dare(
+            &DMatrix::from_element(1, 1, a),
+            &DMatrix::from_element(1, 1, b),
+            &DMatrix::from_element(1, 1, q),
+            &DMatrix::from_element(1, 1, r),
+        )
+        .unwrap()[(0, 0)];
+        // b²p² + (r − a² r − q b²) p − q r = 0.
+        let (qa, qb, qc) = (b * b, r - a * a * r - q * b * b, -q * r);
+        let exact = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
+        assert!((p - exact).abs() < 1e-12 * exact, "{p} vs {exact}");
+        // A sampled unstable oscillator with two states and one input, fast sampling (poles
+        // near 1): stabilised, residual at rounding level.
+        let dt = 1e-3;
+        let a = DMatrix::from_row_slice(2, 2, &[1.0, dt, 30.0 * dt, 1.0]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.0, dt]);
+        let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 0.01]));
+        let r = DMatrix::from_element(1, 1, 1e-4);
+        let p = solve_dare(&a, &b, &q, &r).unwrap();
+        assert!(dare_residual(&a, &b, &q, &r, &p) < 1e-12);
+        let k = dare_gain(&a, &b, &r, &p).unwrap();
+        let max_abs = (&a - &b * &k)
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max);
+        assert!(max_abs < 1.0);
+    }
+
+    #[test]
+    fn dare_refuses_an_unstabilisable_plant() {
+        let a = DMatrix::from_row_slice(2, 2, &[1.1, 0.0, 0.0, 0.5]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+        let q = DMatrix::<f64>::identity(2, 2);
+        let r = DMatrix::from_element(1, 1, 1.0);
+        assert!(solve_dare(&a, &b, &q, &r).is_err());
     }
 }

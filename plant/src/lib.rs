@@ -14,6 +14,7 @@
 //! irregularity), [`newmark`] (the integrator). Independent reference solutions live with the
 //! tests (`plant/tests/reference`).
 
+pub mod analysis;
 pub mod car;
 pub mod closed_loop;
 pub mod excitation;

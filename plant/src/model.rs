@@ -4,12 +4,15 @@
 //! is read by the caller (the app) and handed in: the library reads no files.
 
 use crate::excitation::ground_motion::{GroundMotion, GroundMotionError};
-use crate::excitation::irregularity::{Irregularity, IrregularityError, IrregularityParams};
+use crate::excitation::irregularity::{self, Irregularity, IrregularityError, IrregularityParams};
 use crate::excitation::record::{self, Record};
+use crate::magnet::MagnetModel;
+use maglev_controller::design::{self, Levitation, SetupError};
+use maglev_controller::ems::WEIGHTS;
 use maglev_controller::{ControlLaw, LawError};
 use maglev_shared::messages::ControllerSetup;
 use maglev_shared::params::{
-    ControlParams, GuidewayParams, ParamError, VehicleParams, VehiclePreset,
+    ControlParams, GuidewayParams, ModelKind, ParamError, VehicleParams, VehiclePreset,
 };
 use maglev_shared::scenario::{Scenario, ScenarioError, VehicleKind, EMBEDDED_RECORD};
 
@@ -23,7 +26,11 @@ pub struct Model {
     pub vehicle: VehicleParams,
     pub control: ControlParams,
     pub ground: GroundMotion,
+    /// The vertical rail profile (Eq. 46) and the lateral (alignment) one.
     pub irregularity: Irregularity,
+    pub alignment: Irregularity,
+    /// The controller's gain sheet, for a controlled vehicle.
+    pub setup: Option<ControllerSetup>,
     pub speed_m_per_s: f64,
     pub dt_s: f64,
     pub duration_s: f64,
@@ -42,6 +49,8 @@ pub enum ModelError {
     Ground(#[from] GroundMotionError),
     #[error("rail irregularity: {0}")]
     Irregularity(#[from] IrregularityError),
+    #[error("controller design")]
+    Design(#[from] SetupError),
     #[error("the run would take {steps} steps (duration {duration_s} s at dt = {dt_s} s): more than the limit of {limit}")]
     TooManySteps {
         steps: u64,
@@ -82,9 +91,12 @@ impl Model {
         let k = scenario.magnet_count();
         vehicle.magnet_mass_kg *= vehicle.magnets as f64 / k as f64;
         vehicle.magnets = k;
-        if let Some(g) = scenario.gamma0_hm {
-            vehicle.gamma0_hm = g;
-        }
+        // The EMS coil is the physical one: the flux linkage Φ = L(h) i = 2κ0 γ.
+        vehicle.gamma0_hm = match (scenario.gamma0_hm, scenario.model) {
+            (Some(g), _) => g,
+            (None, ModelKind::Paper) => vehicle.gamma0_hm,
+            (None, ModelKind::Ems) => 2.0 * vehicle.kappa0(),
+        };
         vehicle.validate()?;
         let mut control = ControlParams::preset(preset, scenario.gains);
         control.kp = scenario.kp.unwrap_or(control.kp);
@@ -119,17 +131,32 @@ impl Model {
         } else {
             GroundMotion::none()
         };
-        let irregularity = if scenario.irregularity && scenario.vehicle != VehicleKind::None {
-            // Cover every point a magnet reaches: from the last magnet's start to the front's end.
-            let x_end = speed * duration_s + 1.0;
+        // Cover every point a magnet reaches: from the last magnet's start to the front's end.
+        let (x_start, x_end) = (-vehicle.car_length_m, speed * duration_s + 1.0);
+        let on_rail = scenario.vehicle != VehicleKind::None;
+        let irregularity = if scenario.irregularity && on_rail {
+            Irregularity::generate(&IrregularityParams::paper(), scenario.seed, x_start, x_end)?
+        } else {
+            Irregularity::none()
+        };
+        let alignment = if scenario.has_lateral_irregularity() && on_rail {
             Irregularity::generate(
-                &IrregularityParams::paper(),
-                scenario.seed,
-                -vehicle.car_length_m,
+                &IrregularityParams::alignment(),
+                irregularity::alignment_seed(scenario.seed),
+                x_start,
                 x_end,
             )?
         } else {
             Irregularity::none()
+        };
+        let setup = match scenario.vehicle {
+            VehicleKind::Mg1 | VehicleKind::Mg2 => Some(design::setup(
+                &vehicle,
+                &control,
+                scenario.dt_s,
+                &levitation(scenario, &vehicle),
+            )?),
+            VehicleKind::MovingForce | VehicleKind::None => None,
         };
         Ok(Self {
             scenario: scenario.clone(),
@@ -138,6 +165,8 @@ impl Model {
             control,
             ground,
             irregularity,
+            alignment,
+            setup,
             speed_m_per_s: speed,
             dt_s: scenario.dt_s,
             duration_s,
@@ -149,19 +178,21 @@ impl Model {
         self.scenario.vehicle
     }
 
-    /// The controller's view of the model: what a controller is sent when it attaches.
-    pub fn controller_setup(&self) -> ControllerSetup {
-        ControllerSetup::new(&self.vehicle, &self.control, self.dt_s)
+    /// The controller's view of the model: what a controller is sent when it attaches (for a
+    /// controlled vehicle).
+    pub fn controller_setup(&self) -> Option<ControllerSetup> {
+        self.setup
     }
 
     /// The control law of the model's vehicle, if it is controlled (mg1, mg2).
     pub fn control_law(&self) -> Result<Option<ControlLaw>, LawError> {
-        match self.kind() {
-            VehicleKind::Mg1 | VehicleKind::Mg2 => {
-                Ok(Some(ControlLaw::new(&self.controller_setup())?))
-            }
-            VehicleKind::MovingForce | VehicleKind::None => Ok(None),
-        }
+        self.setup.as_ref().map(ControlLaw::new).transpose()
+    }
+
+    /// One magnet of the car, linearised at its operating point (h_z0, γ_z0, h_y0), carrying
+    /// `mass_kg`: the model the EMS law is designed on.
+    pub fn magnet_plant(&self, mass_kg: f64) -> maglev_controller::ems::MagnetPlant {
+        magnet_plant(&self.scenario, &self.vehicle, mass_kg)
     }
 
     /// Position along the guideway of magnet k (0 = front) at time t: the front magnet enters
@@ -169,4 +200,28 @@ impl Model {
     pub fn magnet_x(&self, k: usize, t: f64) -> f64 {
         self.speed_m_per_s * t - k as f64 * self.vehicle.car_length_m / self.vehicle.magnets as f64
     }
+}
+
+/// How the scenario's car levitates: the design the plant computes the gains from.
+fn levitation(scenario: &Scenario, vehicle: &VehicleParams) -> Levitation {
+    match scenario.model {
+        ModelKind::Paper => Levitation::PaperPi,
+        ModelKind::Ems => Levitation::Ems {
+            magnet: magnet_plant(
+                scenario,
+                vehicle,
+                vehicle.total_mass_kg() / vehicle.magnets as f64,
+            ),
+            weights: scenario.ems_weights.unwrap_or(WEIGHTS),
+            design_period_s: scenario.design_period_s.unwrap_or(scenario.dt_s),
+        },
+    }
+}
+
+fn magnet_plant(
+    scenario: &Scenario,
+    v: &VehicleParams,
+    mass_kg: f64,
+) -> maglev_controller::ems::MagnetPlant {
+    MagnetModel::new(v, scenario.model).linearized(mass_kg, v.gamma_z0(), v.gap_z0_m, v.gap_y0_m)
 }

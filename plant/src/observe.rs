@@ -47,7 +47,7 @@ impl CarReading {
             r.offset_y_max = r.offset_y_max.max(m.offset_y_m);
             r.voltage_mean += m.voltage_v;
             r.current_mean += crate::magnet::MagnetModel::current(m.gamma, m.gap_z_m);
-            r.contact |= m.gap_z_m <= 0.0;
+            r.contact |= sim.magnet_model().touches(m.gap_z_m);
         }
         let k = magnets.len() as f64;
         r.voltage_mean /= k;
@@ -83,6 +83,7 @@ pub struct Observer {
     spans: Vec<SpanSummary>,
     solver: SolverSummary,
     iterations_total: u64,
+    saturated_total: u64,
     record_spans: Vec<usize>,
     /// Every how many steps a row is taken, if rows are taken.
     every: Option<u64>,
@@ -98,6 +99,7 @@ impl Observer {
             spans: vec![SpanSummary::default(); sim.model().guideway.spans],
             solver: SolverSummary::default(),
             iterations_total: 0,
+            saturated_total: 0,
             row: TimeRow {
                 spans: vec![Midspan::default(); record_spans.len()],
                 ..TimeRow::default()
@@ -117,6 +119,7 @@ impl Observer {
             self.solver.iterations_max = self.solver.iterations_max.max(step.iterations);
             self.solver.unconverged_steps += u64::from(!step.converged);
             self.solver.residual_max_n = self.solver.residual_max_n.max(step.residual_n);
+            self.saturated_total += u64::from(step.saturated);
         }
         let reading = CarReading::of(sim);
         if let Some(r) = reading {
@@ -193,13 +196,17 @@ impl Observer {
         if solver.steps > 0 {
             solver.iterations_mean = self.iterations_total as f64 / solver.steps as f64;
         }
-        let vehicle = self.vehicle.unwrap_or(VehicleSummary {
+        let mut vehicle = self.vehicle.unwrap_or(VehicleSummary {
             gap_z_min: f64::NAN,
             gap_z_max: f64::NAN,
             gap_y_min: f64::NAN,
             gap_y_max: f64::NAN,
             ..VehicleSummary::default()
         });
+        let magnet_periods = solver.steps * sim.magnets().len() as u64;
+        if magnet_periods > 0 {
+            vehicle.saturated_fraction = self.saturated_total as f64 / magnet_periods as f64;
+        }
         let spans = self
             .spans
             .into_iter()

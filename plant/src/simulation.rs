@@ -19,6 +19,7 @@ use crate::magnet::{MagnetForce, MagnetModel};
 use crate::model::Model;
 use crate::newmark::Newmark;
 use maglev_shared::messages::{CarSample, Command, MagnetSample, StateSample};
+use maglev_shared::params::ModelKind;
 use maglev_shared::scenario::VehicleKind;
 
 /// Eq. 45's tolerance on the unbalanced force norm (N).
@@ -49,6 +50,8 @@ pub struct StepReport {
     /// Unbalanced force norm left (N).
     pub residual_n: f64,
     pub converged: bool,
+    /// Magnets whose commanded voltage was at or beyond the supply limit.
+    pub saturated: u32,
 }
 
 #[derive(Debug)]
@@ -72,7 +75,14 @@ pub struct Simulation {
     trial: Vec<MagnetState>,
     rail_force_z: Vec<f64>,
     rail_force_y: Vec<f64>,
+    /// (r, ṙ) of the vertical and the lateral (alignment) profile under each magnet.
     irregularity: Vec<(f64, f64)>,
+    alignment: Vec<(f64, f64)>,
+    /// Per magnet, its share of the lateral control force and of the yaw moment (1, 1/m) when
+    /// the model reacts them on the girders (EMS: the magnets produce them); `None` otherwise.
+    control_shares: Option<Vec<(f64, f64)>>,
+    /// The car's weight and heaving mass, with any payload added (N, kg).
+    weight_n: f64,
 }
 
 impl Simulation {
@@ -90,7 +100,9 @@ impl Simulation {
         );
         let v = &model.vehicle;
         let offsets: Vec<f64> = (0..k).map(|i| v.magnet_offset_m(i)).collect();
-        let magnet_model = MagnetModel::new(v);
+        let shares =
+            (model.scenario.model == ModelKind::Ems && k > 0).then(|| control_shares(&offsets));
+        let magnet_model = MagnetModel::new(v, model.scenario.model);
         let nominal = MagnetState {
             gamma: v.gamma_z0(),
             gap_z_m: v.gap_z0_m,
@@ -113,17 +125,16 @@ impl Simulation {
             magnets: vec![nominal; k],
             // The LQR's static offset (Eq. 28) balances the nominal guidance forces; vehicles
             // without magnets have no control loads.
-            lateral_force_n: if k > 0 && model.kind() != VehicleKind::MovingForce {
-                -v.psi0() * v.gap_y0_m
-            } else {
-                0.0
-            },
+            lateral_force_n: model.controller_setup().map_or(0.0, |s| s.lateral_static_n),
             yaw_moment_nm: 0.0,
             last: StepReport::default(),
             trial: vec![nominal; k],
             rail_force_z: vec![0.0; k],
             rail_force_y: vec![0.0; k],
             irregularity: vec![(0.0, 0.0); k],
+            alignment: vec![(0.0, 0.0); k],
+            control_shares: shares,
+            weight_n: v.weight_n(),
             model,
         };
         sim.place(0.0);
@@ -211,12 +222,21 @@ impl Simulation {
         self.guideway
             .set_support_motion(&model.ground, model.scenario.wave_speed, t);
         let v = model.speed_m_per_s;
-        for (i, r) in self.irregularity.iter_mut().enumerate() {
+        for (i, (r, a)) in self
+            .irregularity
+            .iter_mut()
+            .zip(&mut self.alignment)
+            .enumerate()
+        {
             let x = self.stations.x[i];
-            // The rate of r along the moving magnet, v·r'(x), by a central difference.
+            // The rate along the moving magnet, v·r'(x), by a central difference.
             let h = 0.01;
             let slope = (model.irregularity.at(x + h) - model.irregularity.at(x - h)) / (2.0 * h);
             *r = (model.irregularity.at(x), v * slope);
+            if !model.alignment.is_none() {
+                let slope = (model.alignment.at(x + h) - model.alignment.at(x - h)) / (2.0 * h);
+                *a = (model.alignment.at(x), v * slope);
+            }
         }
     }
 
@@ -255,6 +275,18 @@ impl Simulation {
         self.car.u[dof] += by;
     }
 
+    /// Adds a payload of `kg` at the car's midpoint (heave only: its weight and mass; the pitch
+    /// and yaw inertia are unchanged). Negative removes one.
+    pub fn add_payload(&mut self, kg: f64) {
+        self.mass[VERTICAL] += kg;
+        self.weight_n += kg * maglev_shared::params::GRAVITY_M_PER_S2;
+    }
+
+    /// The magnet model this simulation flies on.
+    pub fn magnet_model(&self) -> &MagnetModel {
+        &self.magnet_model
+    }
+
     /// Advances the clock by one period without any physics: the state stays as it is. For
     /// measuring the loop's transport alone (`maglev-plant run --no-physics`).
     pub fn step_frozen(&mut self) {
@@ -272,8 +304,10 @@ impl Simulation {
         let limit = self.model.control.supply_limit_v;
         let k = self.offsets.len();
         // The supply saturates whatever was asked.
+        let mut saturated = 0;
         for (m, &volts) in self.trial.iter_mut().zip(&cmd.voltage_v[..k]) {
             m.voltage_v = volts.clamp(-limit, limit);
+            saturated += u32::from(volts.is_nan() || volts.abs() >= limit);
         }
         self.lateral_force_n = cmd.lateral_force_n;
         self.yaw_moment_nm = cmd.yaw_moment_nm;
@@ -284,12 +318,19 @@ impl Simulation {
             *f = m.force;
         }
         let speed = self.model.speed_m_per_s;
-        let mut report = StepReport::default();
+        let mut report = StepReport {
+            saturated,
+            ..StepReport::default()
+        };
         let mut car_new = self.car;
         for iteration in 1..=MAX_ITERATIONS {
             // Corrector: car and loaded spans under the guessed forces.
-            let mut loads: CarLoads =
-                [self.lateral_force_n, self.yaw_moment_nm, -v.weight_n(), 0.0];
+            let mut loads: CarLoads = [
+                self.lateral_force_n,
+                self.yaw_moment_nm,
+                -self.weight_n,
+                0.0,
+            ];
             for (i, f) in force[..k].iter().enumerate() {
                 let d = self.offsets[i];
                 loads[LATERAL] += f.y_n;
@@ -297,7 +338,13 @@ impl Simulation {
                 loads[VERTICAL] += f.z_n;
                 loads[PITCH] += d * f.z_n;
                 self.rail_force_z[i] = -f.z_n;
-                self.rail_force_y[i] = -f.y_n;
+                self.rail_force_y[i] = match &self.control_shares {
+                    Some(shares) => {
+                        let (g, m) = shares[i];
+                        -f.y_n - (g * self.lateral_force_n + m * self.yaw_moment_nm)
+                    }
+                    None => -f.y_n,
+                };
             }
             car_new = self.car.advanced(&self.nm, &self.mass, &loads);
             self.guideway
@@ -318,11 +365,13 @@ impl Simulation {
                     .guideway
                     .rail_at(Direction::Lateral, &self.stations, i, speed);
                 let (r, r_rate) = self.irregularity[i];
+                let (a, a_rate) = self.alignment[i];
+                let mm = &self.magnet_model;
                 let m = &mut self.trial[i];
-                m.gap_z_m = v.gap_z0_m + vert - rz.disp_m + r;
-                m.gap_z_rate = vert_v - rz.rate_m_per_s + r_rate;
-                m.offset_y_m = v.gap_y0_m + lat - ry.disp_m;
-                m.offset_y_rate = lat_v - ry.rate_m_per_s;
+                m.gap_z_m = mm.gap(v.gap_z0_m, vert, rz.disp_m, r);
+                m.gap_z_rate = mm.gap_rate(vert_v, rz.rate_m_per_s, r_rate);
+                m.offset_y_m = v.gap_y0_m + lat - ry.disp_m - a;
+                m.offset_y_rate = lat_v - ry.rate_m_per_s - a_rate;
                 m.gamma = self.magnet_model.coil_step(
                     self.model.dt_s,
                     self.magnets[i].gamma,
@@ -339,7 +388,7 @@ impl Simulation {
             // On the skids the contact stiffness makes the plain fixed-point map expansive (for
             // MG-2's light pitch mode by a factor of ~2): relax it then. Flying, the map contracts
             // by ~1e-5 and the forces are taken as they are.
-            let on_skids = self.trial[..k].iter().any(|m| m.force.contact_n > 0.0);
+            let on_skids = self.trial[..k].iter().any(|m| m.force.contact_n != 0.0);
             for (f, m) in force[..k].iter_mut().zip(&self.trial) {
                 if on_skids {
                     f.z_n += CONTACT_RELAXATION * (m.force.z_n - f.z_n);
@@ -360,4 +409,24 @@ impl Simulation {
         self.magnets.copy_from_slice(&self.trial);
         report
     }
+}
+
+/// Each magnet's share of a lateral force and a yaw moment produced by the K magnets together:
+/// f_k = g/K + M_z (d_k − d̄)/Σ(d_j − d̄)², so that Σf_k = g and Σ d_k f_k = M_z (for K = 1, or all
+/// magnets at one offset, a moment cannot be produced and only the force is shared).
+fn control_shares(offsets: &[f64]) -> Vec<(f64, f64)> {
+    let k = offsets.len() as f64;
+    let mean = offsets.iter().sum::<f64>() / k;
+    let spread: f64 = offsets.iter().map(|d| (d - mean).powi(2)).sum();
+    offsets
+        .iter()
+        .map(|d| {
+            let m = if spread > 0.0 {
+                (d - mean) / spread
+            } else {
+                0.0
+            };
+            (1.0 / k, m)
+        })
+        .collect()
 }

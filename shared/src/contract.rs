@@ -14,12 +14,12 @@
 //!    [`Command`](crate::messages::Command).
 
 use crate::faults::FaultDirective;
-use crate::messages::{Command, ControllerSetup, MagnetSample, StateSample};
+use crate::messages::{CarSample, Command, ControllerSetup, MagnetSample, StateSample};
 use crate::params::MAX_MAGNETS;
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped whenever the meaning (not only the layout) of a message changes.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// `b"MAGLEVH1"`, little-endian: identifies handshake messages.
 pub const HANDSHAKE_MAGIC: u64 = u64::from_le_bytes(*b"MAGLEVH1");
@@ -48,9 +48,25 @@ macro_rules! layout_words {
     };
 }
 
-/// A hash of the data messages' layout (sizes, alignments, field offsets, capacity) and the
-/// protocol version. Both processes compute it at compile time; they talk only if they agree.
+/// A hash of every message's layout — size, alignment and the offset of every field, nested
+/// structs included — with the capacity and the protocol version. Both processes compute it at
+/// compile time; they talk only if they agree. (Names do not enter: a renamed field keeps its
+/// place; a reordered, added or removed one changes the hash.)
 pub const LAYOUT_HASH: u64 = fnv1a(&layout_words!(
+    Hello {
+        magic,
+        layout_hash,
+        protocol,
+        kind,
+        pid
+    },
+    Welcome {
+        magic,
+        layout_hash,
+        protocol,
+        accepted,
+        controller_pid
+    },
     MagnetSample {
         gap_z_m,
         gap_z_rate_m_per_s,
@@ -58,11 +74,22 @@ pub const LAYOUT_HASH: u64 = fnv1a(&layout_words!(
         offset_y_m,
         offset_y_rate_m_per_s
     },
+    CarSample {
+        lateral_m,
+        lateral_rate_m_per_s,
+        yaw_rad,
+        yaw_rate_rad_per_s,
+        vertical_m,
+        vertical_rate_m_per_s,
+        pitch_rad,
+        pitch_rate_rad_per_s
+    },
     StateSample {
         seq,
         t_sim_s,
         sent_ns,
         magnets,
+        _reserved,
         car,
         magnet
     },
@@ -71,6 +98,7 @@ pub const LAYOUT_HASH: u64 = fnv1a(&layout_words!(
         received_ns,
         sent_ns,
         magnets,
+        _reserved,
         lateral_force_n,
         yaw_moment_nm,
         voltage_v
@@ -78,16 +106,25 @@ pub const LAYOUT_HASH: u64 = fnv1a(&layout_words!(
     ControllerSetup {
         period_s,
         magnets,
+        levitation_law,
         lateral_reference,
-        gamma_z0,
+        _reserved,
+        supply_limit_v,
         voltage0_v,
+        gamma_z0,
+        gap_z0_m,
         kp,
         ki,
-        supply_limit_v,
-        mass_kg,
-        car_length_m,
-        psi0_n_per_m,
-        psi_extra_n_per_m,
+        k_gap_v_per_m,
+        k_gap_rate_v_s_per_m,
+        k_flux_v_m_per_a,
+        k_integral_v_per_m_s,
+        lateral_static_n,
+        lateral_gain_n_per_m,
+        lateral_rate_gain_n_s_per_m,
+        yaw_scale_m,
+        yaw_gain,
+        yaw_rate_gain,
         gap_y0_m,
         offset_m
     },

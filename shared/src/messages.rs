@@ -4,7 +4,7 @@
 //! in-process by the offline run and over shared memory by the real-time run, so the control law
 //! sees bit-identical inputs in both.
 
-use crate::params::{ControlParams, LateralReference, VehicleParams, MAX_MAGNETS};
+use crate::params::{LateralReference, MAX_MAGNETS};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// What one magnet's electronics measure.
@@ -111,66 +111,96 @@ impl Default for Command {
     }
 }
 
-/// Everything the control law needs to know about the car and its period, sent once when a
-/// controller attaches. The controller holds no parameters of its own: the plant's scenario is
-/// the single source.
+/// `ControllerSetup::levitation_law`: the paper's PI on γ = i/h_z (Eq. 31).
+pub const LAW_PAPER_PI: u32 = 0;
+/// `ControllerSetup::levitation_law`: EMS state feedback on gap, gap rate and flux, with integral
+/// action on the car's heave and pitch gap errors.
+pub const LAW_EMS: u32 = 1;
+/// `ControllerSetup::lateral_reference`: the magnets' offsets from the rail, fitted (default).
+pub const LATERAL_GUIDEWAY: u32 = 0;
+/// `ControllerSetup::lateral_reference`: the car's inertial lateral displacement and yaw.
+pub const LATERAL_ABSOLUTE: u32 = 1;
+
+/// Everything the control law needs, sent once when a controller attaches: the period, the set
+/// points, every gain already computed by the plant (the controller derives nothing and keeps
+/// no parameters of its own), and the magnets' positions. The law it describes is in
+/// docs/MODEL.md §2.5–2.7 (`paper`) and §7 (`ems`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("maglev::ControllerSetup")]
 pub struct ControllerSetup {
-    /// Control period (s): the PI integrates over it.
+    /// Control period (s): the integrators advance by it each sample.
     pub period_s: f64,
     pub magnets: u32,
-    /// 0 = guideway-relative lateral feedback, 1 = absolute (see [`LateralReference`]).
+    /// [`LAW_PAPER_PI`] or [`LAW_EMS`].
+    pub levitation_law: u32,
+    /// [`LATERAL_GUIDEWAY`] or [`LATERAL_ABSOLUTE`].
     pub lateral_reference: u32,
-    /// Set-point γ_z0 = i0/h_z0 (A/m).
-    pub gamma_z0: f64,
+    pub _reserved: u32,
+    /// Supply limit: every voltage is saturated to ±this (V).
+    pub supply_limit_v: f64,
     /// Feed-forward voltage V0 = R0·i0 (V).
     pub voltage0_v: f64,
+    /// Set-point γ_z0 = i0/h_z0 (A/m).
+    pub gamma_z0: f64,
+    /// Set-point gap h_z0 (m) (EMS).
+    pub gap_z0_m: f64,
+    /// PI gains (paper): K_p (V per A/m), K_i (V per A/m per s).
     pub kp: f64,
     pub ki: f64,
-    pub supply_limit_v: f64,
-    /// Car mass M0 (kg) and length l (m).
-    pub mass_kg: f64,
-    pub car_length_m: f64,
-    /// Ψ0 (N/m), ψ (N/m) and h_y0 (m) of Eq. 28.
-    pub psi0_n_per_m: f64,
-    pub psi_extra_n_per_m: f64,
+    /// EMS state-feedback gains: V = V0 − (k_gap e + k_gap_rate ė + k_flux δγ + k_integral S).
+    pub k_gap_v_per_m: f64,
+    pub k_gap_rate_v_s_per_m: f64,
+    pub k_flux_v_m_per_a: f64,
+    pub k_integral_v_per_m_s: f64,
+    /// Lateral law g = lateral_static_n − (lateral_gain u + lateral_rate_gain u̇) (N).
+    pub lateral_static_n: f64,
+    pub lateral_gain_n_per_m: f64,
+    pub lateral_rate_gain_n_s_per_m: f64,
+    /// Yaw law M_z = −yaw_scale (yaw_gain θ + yaw_rate_gain θ̇) (N·m): the paper's Eq. 29 has
+    /// yaw_scale = l with the lateral gains; the EMS has yaw_scale = 1 with a yaw LQR's gains.
+    pub yaw_scale_m: f64,
+    pub yaw_gain: f64,
+    pub yaw_rate_gain: f64,
+    /// Nominal lateral offset h_y0 (m): the fit works on h_y − h_y0.
     pub gap_y0_m: f64,
     /// Magnet offsets d_k from the car's midpoint (m, forward positive).
     pub offset_m: [f64; MAX_MAGNETS],
 }
 
-impl ControllerSetup {
-    pub fn new(vehicle: &VehicleParams, control: &ControlParams, period_s: f64) -> Self {
-        let mut offset_m = [0.0; MAX_MAGNETS];
-        for (k, d) in offset_m.iter_mut().enumerate().take(vehicle.magnets) {
-            *d = vehicle.magnet_offset_m(k);
-        }
-        let psi0 = vehicle.psi0();
+impl Default for ControllerSetup {
+    fn default() -> Self {
         Self {
-            period_s,
-            magnets: vehicle.magnets as u32,
-            lateral_reference: match control.lateral_reference {
-                LateralReference::Guideway => 0,
-                LateralReference::Absolute => 1,
-            },
-            gamma_z0: vehicle.gamma_z0(),
-            voltage0_v: vehicle.voltage0_v(),
-            kp: control.kp,
-            ki: control.ki,
-            supply_limit_v: control.supply_limit_v,
-            mass_kg: vehicle.total_mass_kg(),
-            car_length_m: vehicle.car_length_m,
-            psi0_n_per_m: psi0,
-            psi_extra_n_per_m: control.psi_extra_ratio * psi0,
-            gap_y0_m: vehicle.gap_y0_m,
-            offset_m,
+            period_s: 0.0,
+            magnets: 0,
+            levitation_law: LAW_PAPER_PI,
+            lateral_reference: LATERAL_GUIDEWAY,
+            _reserved: 0,
+            supply_limit_v: 0.0,
+            voltage0_v: 0.0,
+            gamma_z0: 0.0,
+            gap_z0_m: 0.0,
+            kp: 0.0,
+            ki: 0.0,
+            k_gap_v_per_m: 0.0,
+            k_gap_rate_v_s_per_m: 0.0,
+            k_flux_v_m_per_a: 0.0,
+            k_integral_v_per_m_s: 0.0,
+            lateral_static_n: 0.0,
+            lateral_gain_n_per_m: 0.0,
+            lateral_rate_gain_n_s_per_m: 0.0,
+            yaw_scale_m: 0.0,
+            yaw_gain: 0.0,
+            yaw_rate_gain: 0.0,
+            gap_y0_m: 0.0,
+            offset_m: [0.0; MAX_MAGNETS],
         }
     }
+}
 
+impl ControllerSetup {
     pub fn lateral_reference(&self) -> LateralReference {
-        if self.lateral_reference == 1 {
+        if self.lateral_reference == LATERAL_ABSOLUTE {
             LateralReference::Absolute
         } else {
             LateralReference::Guideway

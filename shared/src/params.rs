@@ -17,6 +17,53 @@ pub const MAX_MAGNETS: usize = 32;
 #[cfg(feature = "alt-layout")]
 pub const MAX_MAGNETS: usize = 33;
 
+/// Which magnet the car flies on (`--model`, scenario key `model`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModelKind {
+    /// The paper's model as printed: the gap opens as the car rises, Eq. 11's guidance sign, a
+    /// small coil constant Γ0, the PI on γ = i/h (docs/MODEL.md §3).
+    #[default]
+    Paper,
+    /// A physical electromagnetic suspension: the magnet hangs below the rail (the gap closes
+    /// as the car rises), the real coil Γ0 = 2κ0, a restoring guidance force, and a
+    /// gap-regulating per-magnet state feedback with integral action (docs/MODEL.md §7).
+    Ems,
+}
+
+impl ModelKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::Ems => "ems",
+        }
+    }
+}
+
+impl std::str::FromStr for ModelKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "paper" => Ok(Self::Paper),
+            "ems" => Ok(Self::Ems),
+            other => Err(format!("unknown model '{other}': expected paper or ems")),
+        }
+    }
+}
+
+/// Bryson weights of the EMS design: the largest excursion of each state and of the voltage that
+/// the designer accepts (state weight 1/x², voltage weight 1/u²). docs/MODEL.md §7.3.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmsWeights {
+    pub gap_m: f64,
+    pub gap_rate_m_per_s: f64,
+    /// As a fraction of γ_z0.
+    pub flux_fraction: f64,
+    pub integral_m_s: f64,
+    pub voltage_v: f64,
+}
+
 /// A series of identical simply supported spans (Table 1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

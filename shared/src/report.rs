@@ -16,10 +16,13 @@ pub struct VehicleSummary {
     /// Smallest and largest lateral offset h_y over all magnets and times (m).
     pub gap_y_min: f64,
     pub gap_y_max: f64,
-    /// True if any levitation gap closed.
+    /// True if any magnet touched: its gap closed or (EMS) the car landed on its skids.
     pub contact: bool,
     /// Simulated time of the first contact (s), if any.
     pub first_contact_s: Option<f64>,
+    /// Fraction of magnet-periods whose commanded voltage was at the supply limit.
+    #[serde(default)]
+    pub saturated_fraction: f64,
 }
 
 /// Maxima of absolute values at one span's midspan.

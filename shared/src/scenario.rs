@@ -1,7 +1,7 @@
 //! A run's settings: what `--scenario FILE.toml` holds and what every run writes back to
 //! `DIR/scenario.toml`, so that any run can be repeated exactly.
 
-use crate::params::{GainSet, LateralReference, MAX_MAGNETS};
+use crate::params::{EmsWeights, GainSet, LateralReference, ModelKind, MAX_MAGNETS};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -115,6 +115,8 @@ pub const EMBEDDED_RECORD: &str = "embedded:CHICHI_CHY101-N";
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Scenario {
+    /// The paper's model as printed, or a physical EMS (docs/MODEL.md).
+    pub model: ModelKind,
     pub vehicle: VehicleKind,
     /// Number of magnets K; absent means the preset's (6 for MG-1, 16 for MG-2, 1 otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -134,7 +136,11 @@ pub struct Scenario {
     pub pga_gal: f64,
     pub wave_speed: WaveSpeed,
     pub seismic: bool,
+    /// Rail irregularity: `irregularity` switches both profiles; the lateral (alignment) one is
+    /// on by default in `ems` and off in `paper` (which has none), unless set here.
     pub irregularity: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lateral_irregularity: Option<bool>,
     pub seed: u64,
     /// Spans (1-based) whose midspan histories go into timeseries.csv.
     pub record_spans: Vec<usize>,
@@ -144,9 +150,16 @@ pub struct Scenario {
     pub kp: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ki: Option<f64>,
-    /// Γ0 of Eq. 30 (H·m); absent means the default (see docs/MODEL.md).
+    /// Γ0 of Eq. 30 (H·m); absent means the model's default (8e-5 `paper`, 2κ0 `ems`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gamma0_hm: Option<f64>,
+    /// The period the EMS gains are designed at (s); absent means the run's own period. A run
+    /// at another period than its controller was designed for (the `period_s` margin).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub design_period_s: Option<f64>,
+    /// Other weights for the EMS design than the documented ones.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ems_weights: Option<EmsWeights>,
     pub lateral_reference: LateralReference,
     /// Treat the guideway as rigid (no modal response): for checks of the car alone.
     pub rigid_guideway: bool,
@@ -158,6 +171,7 @@ pub struct Scenario {
 impl Default for Scenario {
     fn default() -> Self {
         Self {
+            model: ModelKind::Paper,
             vehicle: VehicleKind::Mg2,
             magnets: None,
             speed_kmh: 100.0,
@@ -170,12 +184,15 @@ impl Default for Scenario {
             wave_speed: WaveSpeed::MetersPerSecond(100.0),
             seismic: true,
             irregularity: true,
+            lateral_irregularity: None,
             seed: 1,
             record_spans: vec![1],
             gains: GainSet::Paper,
             kp: None,
             ki: None,
             gamma0_hm: None,
+            design_period_s: None,
+            ems_weights: None,
             lateral_reference: LateralReference::Guideway,
             rigid_guideway: false,
             faults: Vec::new(),
@@ -195,6 +212,14 @@ impl Scenario {
 
     pub fn speed_m_per_s(&self) -> f64 {
         self.speed_kmh / 3.6
+    }
+
+    /// Whether the rail has a lateral (alignment) irregularity.
+    pub fn has_lateral_irregularity(&self) -> bool {
+        self.irregularity
+            && self
+                .lateral_irregularity
+                .unwrap_or(self.model == ModelKind::Ems)
     }
 
     /// The number of magnets this scenario puts under the car.
@@ -256,6 +281,11 @@ impl Scenario {
         if let Some(g) = self.gamma0_hm {
             if !(g.is_finite() && g > 0.0) {
                 return Err(ScenarioError::NotPositive("gamma0_hm", g));
+            }
+        }
+        if let Some(t) = self.design_period_s {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(ScenarioError::NotPositive("design_period_s", t));
             }
         }
         Ok(())

@@ -3,7 +3,7 @@
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
-use maglev_shared::params::{GainSet, LateralReference};
+use maglev_shared::params::{GainSet, LateralReference, ModelKind};
 use maglev_shared::scenario::{Scenario, VehicleKind, WaveSpeed};
 use std::path::PathBuf;
 
@@ -43,6 +43,11 @@ pub struct ScenarioArgs {
     /// A scenario file (TOML) holding these settings; flags given here override it.
     #[arg(long, value_name = "FILE.toml")]
     pub scenario: Option<PathBuf>,
+    /// Which magnet: paper (the paper's model as printed) or ems (a physical attractive
+    /// electromagnetic suspension with a gap-regulating controller; docs/MODEL.md §7).
+    /// [default: paper]
+    #[arg(long, value_parser = parse_model)]
+    pub model: Option<ModelKind>,
     /// Vehicle model: mg1, mg2 (full interaction), moving-force (K constant forces p0/K), none.
     #[arg(long, value_parser = parse_vehicle)]
     pub vehicle: Option<VehicleKind>,
@@ -78,9 +83,15 @@ pub struct ScenarioArgs {
     /// No seismic input.
     #[arg(long)]
     pub no_seismic: bool,
-    /// A perfectly smooth rail.
+    /// A perfectly smooth rail (both profiles off).
     #[arg(long)]
     pub no_irregularity: bool,
+    /// Add the lateral (alignment) irregularity (on by default with --model ems).
+    #[arg(long, conflicts_with = "no_lateral_irregularity")]
+    pub lateral_irregularity: bool,
+    /// No lateral (alignment) irregularity, also with --model ems.
+    #[arg(long)]
+    pub no_lateral_irregularity: bool,
     /// Seed of the rail irregularity. [default: 1]
     #[arg(long)]
     pub seed: Option<u64>,
@@ -111,6 +122,10 @@ pub struct ScenarioArgs {
 fn parse_vehicle(s: &str) -> Result<VehicleKind, String> {
     s.parse()
         .map_err(|e: maglev_shared::scenario::ScenarioError| e.to_string())
+}
+
+fn parse_model(s: &str) -> Result<ModelKind, String> {
+    s.parse()
 }
 
 fn parse_wave_speed(s: &str) -> Result<WaveSpeed, String> {
@@ -150,6 +165,7 @@ impl ScenarioArgs {
                 }
             };
         }
+        set!(model, self.model);
         set!(vehicle, self.vehicle);
         if self.magnets.is_some() {
             s.magnets = self.magnets;
@@ -166,6 +182,12 @@ impl ScenarioArgs {
         set!(wave_speed, self.wave_speed);
         s.seismic &= !self.no_seismic;
         s.irregularity &= !self.no_irregularity;
+        if self.lateral_irregularity {
+            s.lateral_irregularity = Some(true);
+        }
+        if self.no_lateral_irregularity {
+            s.lateral_irregularity = Some(false);
+        }
         set!(seed, self.seed);
         set!(record_spans, self.record_spans.clone());
         set!(gains, self.gains);
@@ -355,6 +377,9 @@ pub struct StudiesArgs {
 
 #[derive(Debug, Args)]
 pub struct ParamsArgs {
+    /// paper or ems.
+    #[arg(long, value_parser = parse_model)]
+    pub model: Option<ModelKind>,
     /// mg1 or mg2.
     #[arg(long, value_parser = parse_vehicle, default_value = "mg2")]
     pub vehicle: VehicleKind,

@@ -2,8 +2,10 @@
 //! read, and no more of them than a sane input can be: a path to a device or a pipe
 //! (`/dev/zero`) is refused instead of read without end.
 
+use maglev_plant::analysis::{self, Instability};
 use maglev_plant::excitation::record::{self, Record, RecordError};
 use maglev_plant::model::{Model, ModelError};
+use maglev_shared::params::ModelKind;
 use maglev_shared::scenario::{Scenario, ScenarioError, EMBEDDED_RECORD};
 use std::path::{Path, PathBuf};
 
@@ -32,6 +34,8 @@ pub enum InputError {
     },
     #[error(transparent)]
     Model(#[from] ModelError),
+    #[error("{0}")]
+    Unstable(String),
 }
 
 /// The text of a regular file of bounded size.
@@ -72,13 +76,43 @@ pub fn record_file(path: &Path) -> Result<Record, InputError> {
 }
 
 /// The model of a scenario, reading the record it names (relative paths from the working
-/// directory).
+/// directory), refused if its levitation loop is unstable at its period.
 pub fn model(scenario: &Scenario) -> Result<Model, InputError> {
-    if scenario.seismic && scenario.ground_motion != EMBEDDED_RECORD {
+    let model = if scenario.seismic && scenario.ground_motion != EMBEDDED_RECORD {
         let record = record_file(Path::new(&scenario.ground_motion))?;
-        Ok(Model::with_record(scenario, &record)?)
+        Model::with_record(scenario, &record)?
     } else {
-        Ok(Model::build(scenario)?)
+        Model::build(scenario)?
+    };
+    match analysis::instability(&model) {
+        None => Ok(model),
+        Some(bad) => Err(InputError::Unstable(unstable_message(&model, &bad))),
+    }
+}
+
+fn unstable_message(model: &Model, bad: &Instability) -> String {
+    let pole = match bad.pole {
+        Some(z) => format!("z = {:.4}{:+.4}i (|z| = {:.4})", z.re, z.im, z.norm()),
+        None => "beyond any finite value (the gains overflow the loop)".to_string(),
+    };
+    let ms = |t: f64| format!("{:.3} ms", t * 1e3);
+    let period = ms(model.dt_s);
+    let mode = bad.mode.name();
+    match (model.scenario.model, bad.longest_period_s) {
+        (ModelKind::Paper, Some(limit)) => format!(
+            "the sampled {mode} loop is unstable at a period of {period}: pole {pole}; with these gains the longest stable period is {}",
+            ms(limit)
+        ),
+        (ModelKind::Paper, None) => format!(
+            "the sampled {mode} loop is unstable at a period of {period}: pole {pole}; these gains are stable at no shorter period either"
+        ),
+        (ModelKind::Ems, Some(limit)) => format!(
+            "no stabilising EMS design at a period of {period}: the per-magnet design leaves the {mode} loop with the pole {pole}; the longest period with a stabilising design is {}",
+            ms(limit)
+        ),
+        (ModelKind::Ems, None) => format!(
+            "no stabilising EMS design at a period of {period}: the {mode} loop keeps the pole {pole}"
+        ),
     }
 }
 

@@ -81,6 +81,12 @@ use thiserror::Error;
 
 use maglev_shared::rng::SplitMix64;
 
+/// The seed of the alignment profile for a run's `seed`: its own stream, so that switching the
+/// lateral irregularity on or off leaves the vertical profile as it was.
+pub fn alignment_seed(seed: u64) -> u64 {
+    SplitMix64::new(seed ^ u64::from_le_bytes(*b"lateral\0")).next_u64()
+}
+
 /// Spacing of the precomputed profile grid (m).
 pub const GRID_DX_M: f64 = 0.025;
 /// Shortest FFT period (m): 2¹⁸ grid points. See the module doc.
@@ -142,6 +148,16 @@ impl IrregularityParams {
             wavelength_min_m: 0.5,
             wavelength_max_m: 80.0,
             lead_in_m: 5.0,
+        }
+    }
+
+    /// The lateral (alignment) profile: the same spectrum, band and lead-in, with A scaled by
+    /// the ratio of the German high-speed spectra of low irregularity, A_a/A_v = 2.119e-7 /
+    /// 4.032e-7 m·rad (the family Eq. 46 comes from): A_a = 7.883e-8 m·rad.
+    pub fn alignment() -> Self {
+        Self {
+            a_v: Self::paper().a_v * (2.119e-7 / 4.032e-7),
+            ..Self::paper()
         }
     }
 
@@ -368,6 +384,11 @@ impl Irregularity {
             values: vec![0.0; 2],
             lead_in_m: 0.0,
         }
+    }
+
+    /// Whether this is the smooth rail of [`Irregularity::none`] (everywhere 0).
+    pub fn is_none(&self) -> bool {
+        self.values.len() == 2 && self.values.iter().all(|&v| v == 0.0)
     }
 
     /// r(x): 0 for x <= 0 (the car starts on a smooth approach, in equilibrium), ramped in with a

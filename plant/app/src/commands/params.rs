@@ -1,24 +1,74 @@
-//! `maglev-plant params`: the parameters the paper derives from its tables, with units.
+//! `maglev-plant params`: the parameters the paper derives from its tables, the gains the plant
+//! computes, and the levitation loops' poles and margins (docs/MODEL.md §3.5, §7), with units.
 
 use crate::cli::ParamsArgs;
 use anyhow::Result;
+use maglev_controller::ems::OpenLoopPoles;
+use maglev_plant::analysis::{self, LevitationLoop};
 use maglev_plant::model::Model;
-use maglev_shared::params::{GainSet, GRAVITY_M_PER_S2};
+use maglev_shared::messages::ControllerSetup;
+use maglev_shared::params::{GainSet, ModelKind, GRAVITY_M_PER_S2};
 use maglev_shared::scenario::{Scenario, VehicleKind};
+use nalgebra::Complex;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
+/// Poles as (re, im) pairs.
+type Pairs = Vec<[f64; 2]>;
+
+fn pairs(p: &[Complex<f64>]) -> Pairs {
+    p.iter().map(|p| [p.re, p.im]).collect()
+}
+
+/// One closed levitation loop: its poles and margins at the run's period.
+#[derive(Debug, Serialize)]
+pub struct LoopReport {
+    /// The gains acting continuously (1/s).
+    pub continuous: Pairs,
+    /// Sampled at the period: z, and s = ln z / T (1/s).
+    pub sampled_z: Pairs,
+    pub sampled_s: Pairs,
+    pub max_abs_z: f64,
+    /// Largest added transport delay with every sampled pole inside the unit circle (s).
+    pub delay_margin_s: Option<f64>,
+    /// Longest period at which these gains stay stable (s).
+    pub max_stable_period_s: Option<f64>,
+    /// Smallest phase margin (deg) and its crossover (rad/s).
+    pub phase_margin_deg: Option<f64>,
+    pub crossover_rad_per_s: Option<f64>,
+}
+
+impl LoopReport {
+    fn of(l: &LevitationLoop, period_s: f64) -> Self {
+        let z = l.significant_poles(period_s);
+        let pm = l.phase_margin(period_s);
+        Self {
+            continuous: pairs(&l.continuous_poles(period_s)),
+            sampled_s: pairs(&maglev_controller::sampled::as_continuous(&z, period_s)),
+            sampled_z: pairs(&z),
+            max_abs_z: l.max_abs(period_s, 0.0),
+            delay_margin_s: l.delay_margin(period_s),
+            max_stable_period_s: l.period_limit(period_s),
+            phase_margin_deg: pm.map(|p| p.1),
+            crossover_rad_per_s: pm.map(|p| p.0),
+        }
+    }
+}
+
 #[derive(Debug, Serialize)]
 #[allow(non_snake_case)]
 pub struct DerivedParams {
+    pub model: &'static str,
     pub vehicle: String,
     pub K: usize,
     pub M0: f64,
     pub p0: f64,
     pub I_T: f64,
     pub kappa0: f64,
+    /// Γ0 of Eq. 30 (H·m), also as `gamma0_hm`.
     pub Gamma0: f64,
+    pub gamma0_hm: f64,
     pub two_kappa0: f64,
     pub Psi0: f64,
     pub psi: f64,
@@ -30,23 +80,64 @@ pub struct DerivedParams {
     pub G_y0: f64,
     pub f_v1: f64,
     pub f_L1: f64,
-    pub Kp: f64,
-    pub Ki: f64,
     /// Lateral LQR gains on (u, u̇), numerically from the Riccati equation and in closed form.
     pub lqr_gain: [f64; 2],
     pub lqr_gain_closed_form: [f64; 2],
-    /// Roots (re, im) of Γ0 s³ + (Kp + R0 h_z0) s² + Ki s + 2 R0 ρ g: the heave loop (ρ = 1)
-    /// and the pitch loop (ρ = M0 Σd_k² / (K I_T)).
-    pub vertical_loop_poles: Vec<[f64; 2]>,
     pub pitch_ratio: f64,
-    pub pitch_loop_poles: Vec<[f64; 2]>,
-    /// Largest |z| (but the neutral z = 1 gap mode) of the sampled heave and pitch loops at the
-    /// scenario's period (voltage held over each period): below 1 is stable.
     pub period_s: f64,
-    pub sampled_heave_max_abs_z: f64,
-    pub sampled_pitch_max_abs_z: f64,
     pub magnet_offsets_m: Vec<f64>,
+    /// The gain sheet the plant sends the controller (`ControllerSetup`).
+    pub gains: BTreeMap<&'static str, f64>,
+    /// The closed levitation loops, heave and pitch.
+    pub levitation_poles: BTreeMap<&'static str, LoopReport>,
+    /// The car's: the smaller of heave's and pitch's.
+    pub max_stable_period_s: Option<f64>,
+    pub delay_margin_s: Option<f64>,
+    pub phase_margin_deg: Option<f64>,
+    /// `paper`: K_p, K_i and the roots of Γ0 s³ + (Kp + R0 h_z0) s² + Ki s + 2 R0 ρ g for heave
+    /// (ρ = 1) and pitch; the sampled loops' largest |z| but the neutral z = 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub Kp: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub Ki: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vertical_loop_poles: Option<Pairs>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pitch_loop_poles: Option<Pairs>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sampled_heave_max_abs_z: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sampled_pitch_max_abs_z: Option<f64>,
+    /// `ems`: the unstable pole of one magnet of mass M0/K with its current held and with its
+    /// voltage held (1/s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub open_loop_poles: Option<OpenLoopPoles>,
     pub units: BTreeMap<&'static str, &'static str>,
+}
+
+fn gain_sheet(s: &ControllerSetup) -> BTreeMap<&'static str, f64> {
+    [
+        ("kp", s.kp),
+        ("ki", s.ki),
+        ("k_gap_v_per_m", s.k_gap_v_per_m),
+        ("k_gap_rate_v_s_per_m", s.k_gap_rate_v_s_per_m),
+        ("k_flux_v_m_per_a", s.k_flux_v_m_per_a),
+        ("k_integral_v_per_m_s", s.k_integral_v_per_m_s),
+        ("lateral_static_n", s.lateral_static_n),
+        ("lateral_gain_n_per_m", s.lateral_gain_n_per_m),
+        ("lateral_rate_gain_n_s_per_m", s.lateral_rate_gain_n_s_per_m),
+        ("yaw_scale_m", s.yaw_scale_m),
+        ("yaw_gain", s.yaw_gain),
+        ("yaw_rate_gain", s.yaw_rate_gain),
+    ]
+    .into_iter()
+    .collect()
+}
+
+fn min_of(values: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+    values
+        .flatten()
+        .fold(None, |m, v| Some(m.map_or(v, |m: f64| m.min(v))))
 }
 
 impl DerivedParams {
@@ -59,38 +150,32 @@ impl DerivedParams {
         let m = Model::build(&s)?;
         let v = &m.vehicle;
         let c = &m.control;
+        let setup = m
+            .controller_setup()
+            .ok_or_else(|| anyhow::anyhow!("params describes a controlled car"))?;
         let psi = v.psi0() * (1.0 + c.psi_extra_ratio);
-        let lqr = maglev_controller::lqr::LateralLqr::new(v.total_mass_kg(), psi, 1.0)?;
-        let (g1, g2) = lqr.gains();
-        let rho = maglev_controller::pitch_ratio(v);
-        let poles_for = |ratio: f64| {
-            maglev_controller::vertical_loop_poles(
-                v.gamma0_hm,
-                c.kp,
-                c.ki,
-                v.resistance_ohm,
-                v.gap_z0_m,
-                GRAVITY_M_PER_S2 * ratio,
-            )
-        };
-        let sampled_max = |ratio: f64| {
-            maglev_controller::sampled_vertical_loop_poles(
-                v.gamma0_hm,
-                c.kp,
-                c.ki,
-                v.resistance_ohm,
-                v.gap_z0_m,
-                GRAVITY_M_PER_S2 * ratio,
-                m.dt_s,
-            )
+        let (g1, g2) = (
+            setup.lateral_gain_n_per_m,
+            setup.lateral_rate_gain_n_s_per_m,
+        );
+        let rho = analysis::pitch_ratio(&m);
+        let loops = analysis::levitation_loops(&m);
+        let reports: Vec<(&'static str, LoopReport)> = loops
             .iter()
-            .map(|z| z.norm())
-            .filter(|n| (n - 1.0).abs() > 1e-9)
-            .fold(0.0, f64::max)
+            .map(|l| (l.mode.name(), LoopReport::of(l, m.dt_s)))
+            .collect();
+        let paper = m.scenario.model == ModelKind::Paper;
+        let cubic = |ratio: f64| {
+            pairs(&maglev_controller::vertical_loop_poles(
+                v.gamma0_hm,
+                c.kp,
+                c.ki,
+                v.resistance_ohm,
+                v.gap_z0_m,
+                GRAVITY_M_PER_S2 * ratio,
+            ))
         };
-        let poles = poles_for(1.0);
-        let as_pairs = |p: &[nalgebra::Complex<f64>]| p.iter().map(|p| [p.re, p.im]).collect();
-        let force = maglev_plant::magnet::MagnetModel::new(v).force(
+        let force = maglev_plant::magnet::MagnetModel::new(v, m.scenario.model).force(
             v.gamma_z0(),
             v.gap_z0_m,
             0.0,
@@ -102,6 +187,7 @@ impl DerivedParams {
             ("I_T", "kg·m²"),
             ("kappa0", "H·m"),
             ("Gamma0", "H·m"),
+            ("gamma0_hm", "H·m"),
             ("two_kappa0", "H·m"),
             ("Psi0", "N/m"),
             ("psi", "N/m"),
@@ -117,11 +203,17 @@ impl DerivedParams {
             ("lqr_gain", "N/m, N·s/m"),
             ("vertical_loop_poles", "1/s"),
             ("pitch_loop_poles", "1/s"),
+            ("open_loop_poles", "1/s"),
+            ("levitation_poles", "1/s (z: 1)"),
             ("period_s", "s"),
+            ("max_stable_period_s", "s"),
+            ("delay_margin_s", "s"),
+            ("phase_margin_deg", "°"),
         ]
         .into_iter()
         .collect();
         Ok(Self {
+            model: m.scenario.model.name(),
             vehicle: scenario.vehicle.name().to_string(),
             K: v.magnets,
             M0: v.total_mass_kg(),
@@ -129,6 +221,7 @@ impl DerivedParams {
             I_T: v.inertia_kgm2,
             kappa0: v.kappa0(),
             Gamma0: v.gamma0_hm,
+            gamma0_hm: v.gamma0_hm,
             two_kappa0: 2.0 * v.kappa0(),
             Psi0: v.psi0(),
             psi: v.psi0() * c.psi_extra_ratio,
@@ -140,21 +233,30 @@ impl DerivedParams {
             G_y0: force.y_n,
             f_v1: m.guideway.f_v1_hz(),
             f_L1: m.guideway.f_l1_hz(),
-            Kp: c.kp,
-            Ki: c.ki,
             lqr_gain: [g1, g2],
             lqr_gain_closed_form: {
                 let (c1, c2) =
                     maglev_controller::lqr::LateralLqr::closed_form_gains(v.total_mass_kg(), psi);
                 [c1, c2]
             },
-            vertical_loop_poles: as_pairs(&poles),
             pitch_ratio: rho,
-            pitch_loop_poles: as_pairs(&poles_for(rho)),
             period_s: m.dt_s,
-            sampled_heave_max_abs_z: sampled_max(1.0),
-            sampled_pitch_max_abs_z: sampled_max(rho),
             magnet_offsets_m: (0..v.magnets).map(|k| v.magnet_offset_m(k)).collect(),
+            gains: gain_sheet(&setup),
+            max_stable_period_s: min_of(reports.iter().map(|r| r.1.max_stable_period_s)),
+            delay_margin_s: min_of(reports.iter().map(|r| r.1.delay_margin_s)),
+            phase_margin_deg: min_of(reports.iter().map(|r| r.1.phase_margin_deg)),
+            levitation_poles: reports.into_iter().collect(),
+            Kp: paper.then_some(c.kp),
+            Ki: paper.then_some(c.ki),
+            vertical_loop_poles: paper.then(|| cubic(1.0)),
+            pitch_loop_poles: paper.then(|| cubic(rho)),
+            sampled_heave_max_abs_z: paper.then(|| loops[0].max_abs(m.dt_s, 0.0)),
+            sampled_pitch_max_abs_z: paper.then(|| loops[1].max_abs(m.dt_s, 0.0)),
+            open_loop_poles: (!paper).then(|| {
+                m.magnet_plant(v.total_mass_kg() / v.magnets as f64)
+                    .open_loop_poles()
+            }),
             units,
         })
     }
@@ -177,6 +279,7 @@ impl DerivedParams {
 
 pub fn run(args: ParamsArgs) -> Result<()> {
     let scenario = Scenario {
+        model: args.model.unwrap_or_default(),
         vehicle: args.vehicle,
         magnets: args.magnets,
         gamma0_hm: args.gamma0,

@@ -46,6 +46,8 @@ pub enum RigError {
     ControllerExited { pid: u32, status: String },
     #[error("the controller stopped answering (no command for {0:?} in lockstep)")]
     ControllerLost(Duration),
+    #[error("a real-time run needs a controlled vehicle (mg1 or mg2)")]
+    Uncontrolled,
     #[error("control law")]
     Law(#[from] maglev_controller::LawError),
     #[error("writing results")]

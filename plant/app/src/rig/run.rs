@@ -173,7 +173,7 @@ pub fn run<S: Service, C: Clock, W: Write + Send + 'static>(
     // Started after pinning, so the supervisor (and the controller's fork) inherit the plant's
     // core instead of landing on the controller's.
     let supervisor = SupervisorThread::start::<S>()?;
-    let setup = model.controller_setup();
+    let setup = model.controller_setup().ok_or(RigError::Uncontrolled)?;
     let plan = FaultPlan::new(&cfg.faults, model.dt_s);
     let directives = plan.directives(cfg.fault_seed);
     let link = PlantLink::<S>::create(run_id.clone())?;

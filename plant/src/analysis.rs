@@ -1,0 +1,396 @@
+//! The levitation loops of a model, linearised: heave and pitch of the rigid car under its
+//! levitation law, as sampled loops ([`maglev_controller::sampled`]) whose poles, delay margin,
+//! phase margin and period limit `maglev-plant params` prints and the margins predict from.
+//!
+//! - `paper`: one magnet of mass M0/K (heave) or I_T/Σd_k² (pitch, i.e. g → ρg) under the PI on
+//!   γ; states (γ0 u, γ0 u̇, δγ), the printed gap sign (docs/MODEL.md §3.5). The loop floats at any
+//!   gap (a neutral z = 1), which the analyses leave out.
+//! - `ems`: the linearised attractive magnet of the same masses under the EMS gains
+//!   ([`maglev_controller::ems`]), integrating the gap error.
+
+use crate::model::Model;
+use maglev_controller::design::ems_gains;
+use maglev_controller::sampled::{self, Feedback, Plant};
+use maglev_shared::params::{ModelKind, GRAVITY_M_PER_S2};
+use nalgebra::{Complex, DMatrix, DVector};
+
+/// Which rigid-body mode of the car a loop is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    Heave,
+    Pitch,
+}
+
+impl Mode {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Heave => "heave",
+            Self::Pitch => "pitch",
+        }
+    }
+}
+
+/// How the controller's gains look at a given sampling period.
+#[derive(Debug, Clone)]
+enum Gains {
+    /// The PI's continuous gains: its discrete feedback depends on the period.
+    Pi { kp: f64, ki: f64 },
+    /// Discrete gains, fixed (designed at one period).
+    Fixed(Feedback),
+}
+
+/// One levitation loop of a model.
+#[derive(Debug, Clone)]
+pub struct LevitationLoop {
+    pub mode: Mode,
+    pub plant: Plant,
+    gains: Gains,
+    /// The loop floats at any gap (the paper's PI on γ): leave z = 1 out.
+    pub neutral: bool,
+}
+
+impl LevitationLoop {
+    /// The controller's discrete feedback at `period_s`.
+    pub fn feedback(&self, period_s: f64) -> Feedback {
+        match &self.gains {
+            // e_n = −δγ_n, S_n = S_{n−1} + e_n T, V = Kp e_n + Ki S_n, with c_n = S_{n−1}.
+            Gains::Pi { kp, ki } => Feedback {
+                kx: DVector::from_vec(vec![0.0, 0.0, kp + ki * period_s]),
+                kc: -ki,
+                c: DVector::from_vec(vec![0.0, 0.0, -1.0]),
+            },
+            Gains::Fixed(f) => f.clone(),
+        }
+    }
+
+    /// Sampled poles z at `period_s` with an added transport delay.
+    pub fn poles(&self, period_s: f64, delay_s: f64) -> Vec<Complex<f64>> {
+        sampled::poles(&self.plant, &self.feedback(period_s), period_s, delay_s)
+    }
+
+    /// Largest |z| (but a neutral mode) at `period_s` with an added delay.
+    pub fn max_abs(&self, period_s: f64, delay_s: f64) -> f64 {
+        sampled::max_abs(
+            &self.plant,
+            &self.feedback(period_s),
+            period_s,
+            delay_s,
+            self.neutral,
+        )
+    }
+
+    /// The sampled poles that matter: without the inputs in flight (z = 0) and the neutral mode.
+    pub fn significant_poles(&self, period_s: f64) -> Vec<Complex<f64>> {
+        self.poles(period_s, 0.0)
+            .into_iter()
+            .filter(|z| z.norm() > 1e-12)
+            .filter(|z| !(self.neutral && (*z - Complex::new(1.0, 0.0)).norm() < 1e-7))
+            .collect()
+    }
+
+    /// The poles of the gains acting continuously.
+    pub fn continuous_poles(&self, period_s: f64) -> Vec<Complex<f64>> {
+        sampled::continuous_poles(&self.plant, &self.feedback(period_s))
+            .into_iter()
+            .filter(|s| !(self.neutral && s.norm() < 1e-9))
+            .collect()
+    }
+
+    /// The largest added delay the loop stays stable with at `period_s` (s), up to 1 s.
+    pub fn delay_margin(&self, period_s: f64) -> Option<f64> {
+        sampled::delay_margin(
+            &self.plant,
+            &self.feedback(period_s),
+            period_s,
+            self.neutral,
+            1.0,
+        )
+    }
+
+    /// The longest period the loop stays stable at with its gains (s).
+    pub fn period_limit(&self, period_s: f64) -> Option<f64> {
+        match &self.gains {
+            Gains::Fixed(f) => sampled::period_limit(&self.plant, f, period_s, self.neutral),
+            Gains::Pi { .. } => {
+                // The PI's discrete gains follow the period: scan with them.
+                let unstable = |t: f64| self.max_abs(t, 0.0) >= 1.0;
+                let mut lo = period_s;
+                for i in 1..=2000 {
+                    let t = period_s * (1.0 + 0.01 * i as f64);
+                    if unstable(t) {
+                        let mut hi = t;
+                        while hi - lo > 1e-6 * hi {
+                            let mid = 0.5 * (lo + hi);
+                            if unstable(mid) {
+                                hi = mid;
+                            } else {
+                                lo = mid;
+                            }
+                        }
+                        return Some(lo);
+                    }
+                    lo = t;
+                }
+                None
+            }
+        }
+    }
+
+    /// (ω rad/s, degrees) of the smallest phase margin at `period_s`.
+    pub fn phase_margin(&self, period_s: f64) -> Option<(f64, f64)> {
+        sampled::phase_margin(&self.plant, &self.feedback(period_s), period_s)
+    }
+}
+
+/// An unstable levitation loop: which, its worst pole, and the longest period that would do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Instability {
+    pub mode: Mode,
+    /// The largest-modulus pole, or `None` when the gains make the loop's matrix non-finite.
+    pub pole: Option<Complex<f64>>,
+    /// `paper`: the longest period at which these gains are stable; `ems`: the longest period at
+    /// which the per-magnet design still stabilises the car (both modes). `None` if unknown.
+    pub longest_period_s: Option<f64>,
+}
+
+/// The first levitation loop of `model` that is unstable at its own period, if any.
+pub fn instability(model: &Model) -> Option<Instability> {
+    let t = model.dt_s;
+    let loops = levitation_loops(model);
+    let bad = loops.iter().find(|l| l.max_abs(t, 0.0) >= 1.0)?;
+    let pole = bad
+        .significant_poles(t)
+        .into_iter()
+        .filter(|z| z.norm().is_finite())
+        .max_by(|a, b| a.norm().total_cmp(&b.norm()))
+        .filter(|z| z.norm() >= 1.0);
+    let longest_period_s = match model.scenario.model {
+        ModelKind::Paper => min_period_limit(&loops, t),
+        ModelKind::Ems => ems_design_limit(model),
+    };
+    Some(Instability {
+        mode: bad.mode,
+        pole,
+        longest_period_s,
+    })
+}
+
+fn min_period_limit(loops: &[LevitationLoop], t: f64) -> Option<f64> {
+    // Scan down from the period for a stable one, then take the loops' limits from there.
+    let mut start = t;
+    while loops.iter().any(|l| l.max_abs(start, 0.0) >= 1.0) {
+        start *= 0.9;
+        if start < 1e-7 {
+            return None;
+        }
+    }
+    loops
+        .iter()
+        .filter_map(|l| l.period_limit(start))
+        .min_by(f64::total_cmp)
+}
+
+/// The longest period at which the EMS per-magnet design, redone at that period, stabilises
+/// both the heave and the pitch loop of the car (s); `None` past 0.2 s or if none is stable.
+pub fn ems_design_limit(model: &Model) -> Option<f64> {
+    let stable_at = |t: f64| -> bool {
+        let mut scenario = model.scenario.clone();
+        scenario.dt_s = t;
+        scenario.design_period_s = None;
+        scenario.duration_s = Some(t);
+        scenario.seismic = false;
+        scenario.irregularity = false;
+        Model::build(&scenario)
+            .is_ok_and(|m| levitation_loops(&m).iter().all(|l| l.max_abs(t, 0.0) < 1.0))
+    };
+    let mut lo = 1e-5;
+    if !stable_at(lo) {
+        return None;
+    }
+    let mut hi = lo;
+    while stable_at(hi) {
+        lo = hi;
+        hi *= 1.25;
+        if hi > 0.2 {
+            return None;
+        }
+    }
+    while hi - lo > 1e-4 * hi {
+        let mid = 0.5 * (lo + hi);
+        if stable_at(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(lo)
+}
+
+/// ρ = M0 Σd_k² / (K I_T): how much lighter the pitch mode is per magnet than heave.
+pub fn pitch_ratio(model: &Model) -> f64 {
+    maglev_controller::pitch_ratio(&model.vehicle)
+}
+
+/// The heave and the pitch loop of a controlled model (none for other vehicles).
+pub fn levitation_loops(model: &Model) -> Vec<LevitationLoop> {
+    let Some(setup) = model.controller_setup() else {
+        return Vec::new();
+    };
+    let v = &model.vehicle;
+    let rho = pitch_ratio(model);
+    let heave_mass = v.total_mass_kg() / v.magnets as f64;
+    [(Mode::Heave, 1.0), (Mode::Pitch, rho)]
+        .into_iter()
+        .map(|(mode, ratio)| match model.scenario.model {
+            ModelKind::Paper => {
+                let (g0, r0, h0) = (v.gamma0_hm, v.resistance_ohm, v.gap_z0_m);
+                LevitationLoop {
+                    mode,
+                    plant: Plant {
+                        a: DMatrix::from_row_slice(
+                            3,
+                            3,
+                            &[
+                                0.0,
+                                1.0,
+                                0.0,
+                                0.0,
+                                0.0,
+                                2.0 * GRAVITY_M_PER_S2 * ratio,
+                                -r0 / g0,
+                                0.0,
+                                -r0 * h0 / g0,
+                            ],
+                        ),
+                        b: DVector::from_vec(vec![0.0, 0.0, 1.0 / g0]),
+                    },
+                    gains: Gains::Pi {
+                        kp: setup.kp,
+                        ki: setup.ki,
+                    },
+                    neutral: true,
+                }
+            }
+            ModelKind::Ems => LevitationLoop {
+                mode,
+                plant: model.magnet_plant(heave_mass / ratio).linear(),
+                gains: Gains::Fixed(ems_gains(&setup).feedback()),
+                neutral: false,
+            },
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use maglev_shared::scenario::{Scenario, VehicleKind};
+
+    fn model(model: ModelKind, vehicle: VehicleKind) -> Model {
+        Model::build(&Scenario {
+            model,
+            vehicle,
+            spans: 2,
+            duration_s: Some(0.1),
+            ..Scenario::default()
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn the_paper_loops_reproduce_the_documented_sampled_poles_and_period_limit() {
+        let m = model(ModelKind::Paper, VehicleKind::Mg2);
+        let loops = levitation_loops(&m);
+        let v = &m.vehicle;
+        for l in &loops {
+            let ratio = if l.mode == Mode::Heave {
+                1.0
+            } else {
+                pitch_ratio(&m)
+            };
+            let reference = maglev_controller::sampled_vertical_loop_poles(
+                v.gamma0_hm,
+                0.134,
+                0.161,
+                v.resistance_ohm,
+                v.gap_z0_m,
+                GRAVITY_M_PER_S2 * ratio,
+                1e-3,
+            );
+            let ours = l.significant_poles(1e-3);
+            for z in reference
+                .iter()
+                .filter(|z| (*z - Complex::new(1.0, 0.0)).norm() > 1e-7)
+            {
+                assert!(
+                    ours.iter().any(|o| (o - z).norm() < 1e-9),
+                    "{:?}: {z} not in {ours:?}",
+                    l.mode
+                );
+            }
+        }
+        // docs/MODEL.md §3.5: MG-2 stable at 1.202 ms, unstable at 1.205 ms.
+        let limit = loops
+            .iter()
+            .filter_map(|l| l.period_limit(1e-3))
+            .fold(f64::INFINITY, f64::min);
+        assert!((1.202e-3..1.205e-3).contains(&limit), "{limit}");
+    }
+
+    #[test]
+    fn the_longest_ems_design_period_is_where_pitch_goes_unstable() {
+        let m = model(ModelKind::Ems, VehicleKind::Mg2);
+        let limit = ems_design_limit(&m).unwrap();
+        assert!((2e-3..4e-3).contains(&limit), "{limit}");
+        let beyond = Model::build(&Scenario {
+            dt_s: 1.1 * limit,
+            ..m.scenario.clone()
+        })
+        .unwrap();
+        let bad = instability(&beyond).expect("unstable past the limit");
+        assert_eq!(bad.mode, Mode::Pitch);
+        assert!(bad.pole.unwrap().norm() > 1.0);
+        assert!((bad.longest_period_s.unwrap() - limit).abs() < 1e-3 * limit);
+        assert!(instability(&m).is_none());
+    }
+
+    #[test]
+    fn paper_gains_that_destabilise_name_the_loop() {
+        let m = Model::build(&Scenario {
+            kp: Some(10.0),
+            spans: 2,
+            duration_s: Some(0.1),
+            ..Scenario::default()
+        })
+        .unwrap();
+        let bad = instability(&m).expect("K_p = 10 is unstable at 1 ms");
+        assert!(bad.pole.unwrap().norm() > 1.0, "{bad:?}");
+        let at_5ms = Model::build(&Scenario {
+            dt_s: 5e-3,
+            spans: 2,
+            duration_s: Some(0.1),
+            ..Scenario::default()
+        })
+        .unwrap();
+        let bad = instability(&at_5ms).expect("the paper's gains at 5 ms");
+        assert!(
+            (1.19e-3..1.21e-3).contains(&bad.longest_period_s.unwrap()),
+            "{bad:?}"
+        );
+    }
+
+    #[test]
+    fn the_ems_loops_are_stable_at_their_design_period() {
+        for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
+            let m = model(ModelKind::Ems, vehicle);
+            for l in levitation_loops(&m) {
+                assert!(l.max_abs(1e-3, 0.0) < 1.0, "{vehicle:?} {:?}", l.mode);
+                assert!(
+                    l.delay_margin(1e-3).unwrap() > 1e-3,
+                    "{vehicle:?} {:?}",
+                    l.mode
+                );
+            }
+        }
+    }
+}
