@@ -79,11 +79,12 @@ impl LevitationLoop {
         )
     }
 
-    /// The sampled poles that matter: without the inputs in flight (z = 0) and the neutral mode.
+    /// The sampled poles that matter: without the inputs in flight (z = 0, found within 1e-6)
+    /// and the neutral mode.
     pub fn significant_poles(&self, period_s: f64) -> Vec<Complex<f64>> {
         self.poles(period_s, 0.0)
             .into_iter()
-            .filter(|z| z.norm() > 1e-12)
+            .filter(|z| z.norm() > 1e-6)
             .filter(|z| !(self.neutral && (*z - Complex::new(1.0, 0.0)).norm() < 1e-7))
             .collect()
     }

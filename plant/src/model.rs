@@ -98,6 +98,9 @@ impl Model {
             (None, ModelKind::Ems) => 2.0 * vehicle.kappa0(),
         };
         vehicle.validate()?;
+        if scenario.payload_kg <= -0.5 * vehicle.total_mass_kg() {
+            return Err(ScenarioError::Payload(scenario.payload_kg).into());
+        }
         let mut control = ControlParams::preset(preset, scenario.gains);
         control.kp = scenario.kp.unwrap_or(control.kp);
         control.ki = scenario.ki.unwrap_or(control.ki);

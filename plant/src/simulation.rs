@@ -83,6 +83,8 @@ pub struct Simulation {
     control_shares: Option<Vec<(f64, f64)>>,
     /// The car's weight and heaving mass, with any payload added (N, kg).
     weight_n: f64,
+    /// The scenario's payload, until it is added.
+    payload_due: Option<(f64, f64)>,
 }
 
 impl Simulation {
@@ -135,6 +137,8 @@ impl Simulation {
             alignment: vec![(0.0, 0.0); k],
             control_shares: shares,
             weight_n: v.weight_n(),
+            payload_due: (model.scenario.payload_kg != 0.0)
+                .then_some((model.scenario.payload_at_s, model.scenario.payload_kg)),
             model,
         };
         sim.place(0.0);
@@ -243,6 +247,12 @@ impl Simulation {
     /// Advances one period Δt with `cmd` held over it.
     pub fn step(&mut self, cmd: &Command) -> StepReport {
         let t_new = (self.step + 1) as f64 * self.model.dt_s;
+        if let Some((at_s, kg)) = self.payload_due {
+            if t_new > at_s {
+                self.add_payload(kg);
+                self.payload_due = None;
+            }
+        }
         self.place(t_new);
         self.guideway.predict(&self.stations);
         self.last = match self.model.kind() {

@@ -108,6 +108,10 @@ impl<'de> Deserialize<'de> for WaveSpeed {
     }
 }
 
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
 /// Name of the ground-motion record shipped inside the plant.
 pub const EMBEDDED_RECORD: &str = "embedded:CHICHI_CHY101-N";
 
@@ -157,6 +161,12 @@ pub struct Scenario {
     /// at another period than its controller was designed for (the `period_s` margin).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub design_period_s: Option<f64>,
+    /// A payload added at the car's midpoint at `payload_at_s` (kg; heave only): a step load for
+    /// tests of the levitation's integral action and of a held voltage.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub payload_kg: f64,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub payload_at_s: f64,
     /// Other weights for the EMS design than the documented ones.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ems_weights: Option<EmsWeights>,
@@ -192,6 +202,8 @@ impl Default for Scenario {
             ki: None,
             gamma0_hm: None,
             design_period_s: None,
+            payload_kg: 0.0,
+            payload_at_s: 0.0,
             ems_weights: None,
             lateral_reference: LateralReference::Guideway,
             rigid_guideway: false,
@@ -283,6 +295,15 @@ impl Scenario {
                 return Err(ScenarioError::NotPositive("gamma0_hm", g));
             }
         }
+        if !self.payload_kg.is_finite() {
+            return Err(ScenarioError::Payload(self.payload_kg));
+        }
+        if !(self.payload_at_s.is_finite() && self.payload_at_s >= 0.0) {
+            return Err(ScenarioError::NotPositive(
+                "payload_at_s",
+                self.payload_at_s,
+            ));
+        }
         if let Some(t) = self.design_period_s {
             if !(t.is_finite() && t > 0.0) {
                 return Err(ScenarioError::NotPositive("design_period_s", t));
@@ -302,6 +323,8 @@ pub enum ScenarioError {
     Magnets(usize),
     #[error("{0} = {1} must be greater than 0")]
     NotPositive(&'static str, f64),
+    #[error("payload_kg = {0} must be finite, and may remove at most half the car's mass")]
+    Payload(f64),
     #[error("PGA = {0} gal must be zero or positive")]
     Pga(f64),
     #[error("record span {span} does not exist: spans are numbered 1..={spans}")]

@@ -114,6 +114,12 @@ pub struct ScenarioArgs {
     /// What the lateral LQR feeds back: guideway (offset from the rail, the default) or absolute.
     #[arg(long, value_parser = parse_lateral_reference)]
     pub lateral_reference: Option<LateralReference>,
+    /// A payload added at the car's midpoint at --payload-at-s (kg; heave only): a step load.
+    #[arg(long, value_name = "KG", allow_negative_numbers = true)]
+    pub payload_kg: Option<f64>,
+    /// When the payload is added (s of simulated time). [default: 0]
+    #[arg(long, value_name = "SECONDS")]
+    pub payload_at_s: Option<f64>,
     /// Treat the guideway as rigid (the supports still move).
     #[arg(long)]
     pub rigid_guideway: bool,
@@ -201,6 +207,8 @@ impl ScenarioArgs {
             s.gamma0_hm = self.gamma0;
         }
         set!(lateral_reference, self.lateral_reference);
+        set!(payload_kg, self.payload_kg);
+        set!(payload_at_s, self.payload_at_s);
         s.rigid_guideway |= self.rigid_guideway;
         s.validate()?;
         Ok(s)

@@ -863,4 +863,20 @@ mod tests {
         assert_eq!(r.values.len(), 68_801);
         assert!(r.rms() > 0.5e-3 && r.rms() < 2.5e-3);
     }
+
+    #[test]
+    fn the_alignment_profile_is_the_vertical_spectrum_scaled_and_its_own_stream() {
+        let (v, a) = (IrregularityParams::paper(), IrregularityParams::alignment());
+        let ratio = a.band_variance() / v.band_variance();
+        assert!((ratio - 2.119 / 4.032).abs() < 1e-12, "{ratio}");
+        assert_ne!(alignment_seed(1), 1);
+        let r = Irregularity::generate(&v, 1, 0.0, 200.0).unwrap();
+        let l = Irregularity::generate(&a, alignment_seed(1), 0.0, 200.0).unwrap();
+        // Different phases: the two profiles are not the same shape scaled.
+        let corr: f64 = (0..2000)
+            .map(|i| r.raw_at(i as f64 * 0.1) * l.raw_at(i as f64 * 0.1))
+            .sum::<f64>()
+            / (2000.0 * r.rms() * l.rms());
+        assert!(corr.abs() < 0.5, "correlation {corr}");
+    }
 }
