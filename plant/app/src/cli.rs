@@ -35,6 +35,9 @@ pub enum Command {
     /// The paper's studies (Z-N tuning, time histories, speed and magnet sweeps, claims), in
     /// parallel, with CSV, SVG plots and studies.json.
     Studies(StudiesArgs),
+    /// Join the shard files of `studies --shard I/N` (or `margins --shard I/N`) runs into the
+    /// files one unsharded run writes.
+    Merge(MergeArgs),
 }
 
 /// The settings of a run. Each flag overrides the same key of `--scenario FILE`.
@@ -367,11 +370,41 @@ pub enum OnLossArg {
     Zero,
 }
 
+/// Which models a study runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModelsArg {
+    Paper,
+    Ems,
+    Both,
+}
+
+impl ModelsArg {
+    pub fn models(self) -> Vec<ModelKind> {
+        match self {
+            Self::Paper => vec![ModelKind::Paper],
+            Self::Ems => vec![ModelKind::Ems],
+            Self::Both => vec![ModelKind::Paper, ModelKind::Ems],
+        }
+    }
+}
+
+fn parse_shard(s: &str) -> Result<crate::shard::Shard, String> {
+    s.parse()
+        .map_err(|e: crate::shard::ShardError| e.to_string())
+}
+
 #[derive(Debug, Args)]
 pub struct StudiesArgs {
-    /// Output directory: CSV files, SVG plots, studies.json.
+    /// Output directory: CSV files, SVG plots, studies.json (with --shard: the shard's file).
     #[arg(long, value_name = "DIR", default_value = "runs/studies")]
     pub out: PathBuf,
+    /// The model(s) studied: paper, ems, or both (claims judged per model).
+    #[arg(long, value_enum, default_value_t = ModelsArg::Paper)]
+    pub model: ModelsArg,
+    /// Run only the I-th of N deterministic slices of the task list (0 ≤ I < N), writing its
+    /// results to DIR/shard-I-of-N.json; `maglev-plant merge` joins the slices.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    pub shard: Option<crate::shard::Shard>,
     /// A reduced set (3 speeds, 3 magnet counts, shorter histories) that runs in under a minute.
     #[arg(long)]
     pub quick: bool,
@@ -381,6 +414,16 @@ pub struct StudiesArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The shard runs' output directories (each holding a shard-I-of-N.json).
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// Where the merged results go.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, Args)]

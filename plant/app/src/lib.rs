@@ -20,4 +20,5 @@ pub mod parallel;
 pub mod plot;
 pub mod process;
 pub mod rig;
+pub mod shard;
 pub mod studies;

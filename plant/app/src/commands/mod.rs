@@ -15,10 +15,13 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Studies(args) => crate::studies::run(&crate::studies::StudyConfig {
             out: args.out,
             quick: args.quick,
+            models: args.model.models(),
             jobs: args
                 .jobs
                 .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get())),
             progress: !args.quiet,
+            shard: args.shard,
         }),
+        Command::Merge(args) => crate::studies::merge(&args.dirs, &args.out),
     }
 }

@@ -3,14 +3,20 @@
 //! the threshold, not guess it.
 
 use super::jobs::{Excitation, Point};
-use serde::Serialize;
+use maglev_shared::params::ModelKind;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Claim {
+    /// Which model's runs the verdict is on (`paper`, `ems`).
+    pub model: ModelKind,
     pub id: u32,
-    pub claim: &'static str,
-    pub rule: &'static str,
+    /// `a`, `b` when a claim is judged in parts (claim 4: MG-1 vs MG-2, the magnet sweep).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub part: Option<String>,
+    pub claim: String,
+    pub rule: String,
     pub holds: bool,
     pub evidence: Value,
 }
@@ -54,7 +60,8 @@ fn ratio(
     )
 }
 
-pub fn evaluate(speed: &[Point], magnets: &[Point]) -> Vec<Claim> {
+/// The verdicts on one model's runs (`speed`, `magnets` hold that model's points only).
+pub fn evaluate(model: ModelKind, speed: &[Point], magnets: &[Point]) -> Vec<Claim> {
     let vehicles = ["MG-1", "MG-2"];
     let al = |p: &Point| p.a_l_max;
     let av = |p: &Point| p.a_v_max;
@@ -120,16 +127,17 @@ pub fn evaluate(speed: &[Point], magnets: &[Point]) -> Vec<Claim> {
         );
     }
 
-    // 4. MG-2 responds less than MG-1; more magnets, lower a_l.
-    let mut ev4 = serde_json::Map::new();
+    // 4a. MG-2 responds less than MG-1 under seismic input (without it a_l,max is the
+    // irregularity's, which is not the claim).
+    let mut ev4a = serde_json::Map::new();
     let mut mg2_lower = 0;
     let mut total = 0;
-    for e in Excitation::ALL {
+    for e in [Excitation::Uniform, Excitation::Wave100] {
         for (a, b) in series(speed, "MG-1", e).zip(series(speed, "MG-2", e)) {
             total += 1;
             mg2_lower += usize::from(b.a_l_max < a.a_l_max);
         }
-        ev4.insert(
+        ev4a.insert(
             format!("a_l MG-2 over MG-1, {}", e.label()),
             json!(mean(
                 series(speed, "MG-2", e)
@@ -138,6 +146,14 @@ pub fn evaluate(speed: &[Point], magnets: &[Point]) -> Vec<Claim> {
             )),
         );
     }
+    ev4a.insert(
+        "speed points where MG-2 is lower".into(),
+        json!({"lower": mg2_lower, "of": total}),
+    );
+    let holds4a = 2 * mg2_lower > total;
+
+    // 4b. More magnets, lower a_l (the magnet sweep, M0 fixed).
+    let mut ev4b = serde_json::Map::new();
     let mut k_trend = true;
     for e in [Excitation::Uniform, Excitation::Wave100] {
         let pts: Vec<(f64, f64)> = magnets
@@ -148,17 +164,13 @@ pub fn evaluate(speed: &[Point], magnets: &[Point]) -> Vec<Claim> {
         if pts.len() >= 2 {
             let s = slope(&pts);
             k_trend &= s < 0.0;
-            ev4.insert(
+            ev4b.insert(
                 format!("a_l vs K slope, {}", e.label()),
                 json!({"slope_per_magnet": s, "points": pts}),
             );
         }
     }
-    ev4.insert(
-        "speed points where MG-2 is lower".into(),
-        json!({"lower": mg2_lower, "of": total}),
-    );
-    let holds4 = 2 * mg2_lower > total && k_trend;
+    let holds4b = k_trend;
 
     // 5. Even at 11 gal, multi-support motion changes the lateral response significantly.
     let mut ev5 = serde_json::Map::new();
@@ -169,41 +181,68 @@ pub fn evaluate(speed: &[Point], magnets: &[Point]) -> Vec<Claim> {
         ev5.insert(v.into(), json!({"a_l_wave_over_none": r}));
     }
 
+    let claim = |id: u32,
+                 part: Option<&str>,
+                 text: &str,
+                 rule: &str,
+                 holds: bool,
+                 evidence: serde_json::Map<String, Value>| Claim {
+        model,
+        id,
+        part: part.map(str::to_string),
+        claim: text.into(),
+        rule: rule.into(),
+        holds,
+        evidence: evidence.into(),
+    };
     vec![
-        Claim {
-            id: 1,
-            claim: "a_l,max and a_v,max grow with speed over 40–100 km/h (Figs. 9–10)",
-            rule: "for each vehicle and excitation, the least-squares slope against speed is positive for both and the 100 km/h value exceeds the 40 km/h value",
-            holds: holds1,
-            evidence: ev1.into(),
-        },
-        Claim {
-            id: 2,
-            claim: "uniform lateral ground motion raises a_l,max considerably but hardly changes a_v,max",
-            rule: "averaged over speeds, a_l(uniform)/a_l(none) > 1.5 and |a_v(uniform)/a_v(none) − 1| < 0.1, for both vehicles",
-            holds: holds2,
-            evidence: ev2.into(),
-        },
-        Claim {
-            id: 3,
-            claim: "wave passage (v_s = 100 m/s) raises a_l,max further than uniform motion",
-            rule: "averaged over speeds a_l(wave)/a_l(uniform) > 1, and wave passage is higher at most speeds, for both vehicles",
-            holds: holds3,
-            evidence: ev3.into(),
-        },
-        Claim {
-            id: 4,
-            claim: "MG-2 (16 magnets) responds less than MG-1 (6 magnets); more magnets, lower a_l,max (Fig. 11)",
-            rule: "MG-2's a_l,max is below MG-1's at most speed points, and a_l,max falls with K (negative slope) in the magnet sweep",
-            holds: holds4,
-            evidence: ev4.into(),
-        },
-        Claim {
-            id: 5,
-            claim: "even at PGA 11 gal, multi-support motion changes the lateral response significantly",
-            rule: "averaged over speeds, a_l(wave)/a_l(none) > 1.2 for both vehicles",
-            holds: holds5,
-            evidence: ev5.into(),
-        },
+        claim(
+            1,
+            None,
+            "a_l,max and a_v,max grow with speed over 40–100 km/h (Figs. 9–10)",
+            "for each vehicle and excitation, the least-squares slope against speed is positive for both and the 100 km/h value exceeds the 40 km/h value",
+            holds1,
+            ev1,
+        ),
+        claim(
+            2,
+            None,
+            "uniform lateral ground motion raises a_l,max considerably but hardly changes a_v,max",
+            "averaged over speeds, a_l(uniform)/a_l(none) > 1.5 and |a_v(uniform)/a_v(none) − 1| < 0.1, for both vehicles (alignment irregularity on)",
+            holds2,
+            ev2,
+        ),
+        claim(
+            3,
+            None,
+            "wave passage (v_s = 100 m/s) raises a_l,max further than uniform motion",
+            "averaged over speeds a_l(wave)/a_l(uniform) > 1, and wave passage is higher at most speeds, for both vehicles",
+            holds3,
+            ev3,
+        ),
+        claim(
+            4,
+            Some("a"),
+            "MG-2 (16 magnets) responds less than MG-1 (6 magnets)",
+            "under seismic input (uniform and wave passage), MG-2's a_l,max is below MG-1's at most speed points",
+            holds4a,
+            ev4a,
+        ),
+        claim(
+            4,
+            Some("b"),
+            "more magnets, lower a_l,max (Fig. 11)",
+            "a_l,max falls with K (negative least-squares slope) in the magnet sweep, under uniform and wave-passage input",
+            holds4b,
+            ev4b,
+        ),
+        claim(
+            5,
+            None,
+            "even at PGA 11 gal, multi-support motion changes the lateral response significantly",
+            "averaged over speeds, a_l(wave)/a_l(none) > 1.2 for both vehicles (alignment irregularity on)",
+            holds5,
+            ev5,
+        ),
     ]
 }

@@ -3,11 +3,12 @@
 use anyhow::Result;
 use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
+use maglev_shared::params::ModelKind;
 use maglev_shared::scenario::{Scenario, VehicleKind, WaveSpeed};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Which part of the studies a crossing belongs to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Group {
     /// a_l,max and a_v,max against speed (Figs. 9–10).
@@ -23,7 +24,7 @@ pub enum Group {
 }
 
 /// The seismic input of a sweep point.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Excitation {
     /// No earthquake (rail irregularity only).
@@ -55,9 +56,10 @@ impl Excitation {
 }
 
 /// One crossing of a sweep and its headline results.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Point {
-    pub vehicle: &'static str,
+    pub model: ModelKind,
+    pub vehicle: String,
     pub magnets: usize,
     pub speed_kmh: f64,
     pub excitation: Excitation,
@@ -72,16 +74,21 @@ pub struct Point {
     pub uy1_mid_max: f64,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Job {
     pub group: Group,
     pub scenario: Scenario,
     pub excitation: Excitation,
 }
 
-pub fn base(vehicle: VehicleKind) -> Scenario {
+/// The studies' crossing for a vehicle: the default scenario with the alignment irregularity on
+/// (without it a_l,max without earthquake is the guidance loop's noise floor, and claims 2 and 5
+/// would hold trivially).
+pub fn base(model: ModelKind, vehicle: VehicleKind) -> Scenario {
     Scenario {
+        model,
         vehicle,
+        lateral_irregularity: Some(true),
         record_spans: vec![1],
         ..Scenario::default()
     }
@@ -96,8 +103,9 @@ pub fn vehicle_name(v: VehicleKind) -> &'static str {
     }
 }
 
-/// The job list: speed sweep (Figs. 9–10), magnet sweep (Fig. 11), sensitivity.
-pub fn jobs(quick: bool) -> Vec<Job> {
+/// The job list of one model: speed sweep (Figs. 9–10), magnet sweep (Fig. 11), sensitivity.
+pub fn jobs(quick: bool, model: ModelKind) -> Vec<Job> {
+    let base = |vehicle| base(model, vehicle);
     let speeds: Vec<f64> = if quick {
         vec![40.0, 70.0, 100.0]
     } else {
@@ -187,7 +195,8 @@ impl Job {
         let sum = ClosedLoop::summary(Model::build(&self.scenario)?)?;
         let s = &self.scenario;
         Ok(Point {
-            vehicle: vehicle_name(s.vehicle),
+            model: s.model,
+            vehicle: vehicle_name(s.vehicle).to_string(),
             magnets: s.magnet_count(),
             speed_kmh: s.speed_kmh,
             excitation: self.excitation,

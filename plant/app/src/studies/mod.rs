@@ -1,75 +1,137 @@
 //! `maglev-plant studies`: the paper's numerical investigations (Sec. 7) in one command — the
 //! Z-N tuning run, the time histories, the speed sweeps with and without seismic input, the
-//! magnet-count sweep — with CSV files, SVG plots, `studies.json` and a verdict on each of the
-//! paper's claims computed from the same runs.
+//! magnet-count sweep — for the paper's model, the EMS or both, with CSV files, SVG plots,
+//! `studies.json` and a verdict on each of the paper's claims computed from the same runs.
 //!
-//! - [`jobs`]: the crossings of each sweep and their headline results;
-//! - [`zn`]: the Ziegler–Nichols tuning runs; [`claims`]: the verdicts;
-//! - [`outputs`]: the CSV files and the figures.
+//! - [`tasks`]: every crossing as one deterministic list, and what each gives;
+//! - [`jobs`]: the sweeps' crossings; [`zn`]: the Ziegler–Nichols tuning runs;
+//! - [`claims`]: the verdicts; [`outputs`]: the CSV files and the figures.
 //!
-//! Runs are independent offline crossings, spread over the machine's cores by
-//! [`crate::parallel`].
+//! Tasks are spread over the machine's cores by [`crate::parallel`], or sliced across machines
+//! with `--shard I/N` and joined by `maglev-plant merge` ([`crate::shard`]): the merge writes
+//! exactly the files an unsharded run writes.
 
 mod claims;
 pub mod jobs;
 mod outputs;
+pub mod tasks;
 mod zn;
 
 use crate::parallel::parallel;
+use crate::shard::{self, Shard, ShardFile};
 use anyhow::{Context, Result};
-use jobs::{base, Group, Point};
-use maglev_plant::car::{LATERAL, VERTICAL};
-use maglev_plant::closed_loop::ClosedLoop;
-use maglev_plant::model::Model;
-use maglev_shared::scenario::{Scenario, VehicleKind};
-use serde::Serialize;
+use jobs::{Group, Point};
+use maglev_shared::params::ModelKind;
+use serde::{Deserialize, Serialize};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use tasks::{History, Outcome, Task};
 
 /// What the command was asked to do.
 #[derive(Debug, Clone)]
 pub struct StudyConfig {
     pub out: PathBuf,
     pub quick: bool,
+    pub models: Vec<ModelKind>,
     /// Worker threads (default: the machine's cores).
     pub jobs: usize,
     pub progress: bool,
+    pub shard: Option<Shard>,
 }
 
-/// Histories of the car and the first girder (Figs. 6–7), every `every` steps.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct History {
-    pub t: Vec<f64>,
-    pub car_av: Vec<f64>,
-    pub car_al: Vec<f64>,
-    pub girder_az: Vec<f64>,
-    pub girder_ay: Vec<f64>,
+/// The settings that decide the task list (what a shard file records).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub models: Vec<ModelKind>,
+    pub quick: bool,
 }
 
-fn history(vehicle: VehicleKind, duration_s: Option<f64>) -> Result<History> {
-    let s = Scenario {
-        duration_s,
-        ..base(vehicle)
+pub fn run(cfg: &StudyConfig) -> Result<()> {
+    let plan = Plan {
+        models: cfg.models.clone(),
+        quick: cfg.quick,
     };
-    let mut h = History::default();
-    ClosedLoop::new(Model::build(&s)?)?.run(|sim| {
-        if sim.step_index().is_multiple_of(5) {
-            let car = sim.car();
-            let m = sim.guideway().midspan(0);
-            h.t.push(sim.time_s());
-            h.car_av.push(car.a[VERTICAL]);
-            h.car_al.push(car.a[LATERAL]);
-            h.girder_az.push(m.az);
-            h.girder_ay.push(m.ay);
+    let all = tasks::tasks(&plan.models, plan.quick);
+    let mine: Vec<(usize, &Task)> = all
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| cfg.shard.is_none_or(|s| s.takes(*i)))
+        .collect();
+    let started = std::time::Instant::now();
+    let label = match cfg.shard {
+        Some(s) => format!("studies {}/{}", s.index, s.count),
+        None => "studies".into(),
+    };
+    let outcomes = parallel(&mine, cfg.jobs.max(1), &label, cfg.progress, |(_, t)| {
+        t.run()
+    })?;
+    std::fs::create_dir_all(&cfg.out)
+        .with_context(|| format!("cannot create {}", cfg.out.display()))?;
+    let show = cfg.progress || std::io::stderr().is_terminal();
+    if let Some(s) = cfg.shard {
+        let file = ShardFile {
+            command: "studies".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            plan,
+            fingerprint: shard::fingerprint(&all),
+            shard: [s.index, s.count],
+            tasks: all.len(),
+            results: mine.iter().map(|(i, _)| *i).zip(outcomes).collect(),
+        };
+        let path = cfg.out.join(s.file_name());
+        std::fs::write(&path, serde_json::to_string(&file)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        if show {
+            eprintln!(
+                "{label}: {} of {} tasks in {:.0} s; merge with `maglev-plant merge DIR... --out DIR`",
+                mine.len(),
+                all.len(),
+                started.elapsed().as_secs_f64()
+            );
         }
-    });
-    Ok(h)
+        return Ok(());
+    }
+    let claims = assemble(&cfg.out, &plan, &all, outcomes)?;
+    if show {
+        eprintln!(
+            "studies: {} crossings in {:.0} s; results in {}",
+            all.len(),
+            started.elapsed().as_secs_f64(),
+            cfg.out.display()
+        );
+        print_claims(&claims);
+    }
+    Ok(())
+}
+
+/// Joins the shard files in `dirs` into the outputs of one unsharded run, in `out`.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
+    let (plan, outcomes): (Plan, Vec<Outcome>) = shard::gather("studies", dirs)?;
+    let all = tasks::tasks(&plan.models, plan.quick);
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let claims = assemble(out, &plan, &all, outcomes)?;
+    print_claims(&claims);
+    Ok(())
+}
+
+fn print_claims(claims: &[claims::Claim]) {
+    for c in claims {
+        eprintln!(
+            "  {} claim {}{}: {} — {}",
+            c.model.name(),
+            c.id,
+            c.part.as_deref().unwrap_or(""),
+            if c.holds { "holds" } else { "does not hold" },
+            c.claim
+        );
+    }
 }
 
 /// Everything `studies.json` holds.
 #[derive(Debug, Serialize)]
 struct StudiesJson {
     quick: bool,
+    models: Vec<ModelKind>,
     zn: Vec<zn::ZnResult>,
     speed_sweep: Vec<Point>,
     magnet_sweep: Vec<Point>,
@@ -78,70 +140,63 @@ struct StudiesJson {
     files: Vec<String>,
 }
 
-pub fn run(cfg: &StudyConfig) -> Result<()> {
-    std::fs::create_dir_all(&cfg.out)
-        .with_context(|| format!("cannot create {}", cfg.out.display()))?;
-    let started = std::time::Instant::now();
-    let threads = cfg.jobs.max(1);
+/// Every file of the studies from the outcomes of every task (in task order).
+fn assemble(
+    out: &Path,
+    plan: &Plan,
+    all: &[Task],
+    outcomes: Vec<Outcome>,
+) -> Result<Vec<claims::Claim>> {
     let mut files = Vec::new();
-
-    // Z-N tuning (Sec. 7.1, Fig. 5, Table 3).
-    let zn_jobs = zn::jobs(cfg.quick);
-    let zn_runs = parallel(
-        &zn_jobs,
-        threads,
-        "studies: Z-N tuning",
-        cfg.progress,
-        zn::run_one,
-    )?;
-    let zn_results = zn::analyse(&zn_jobs, &zn_runs);
-    files.extend(zn::write(&cfg.out, &zn_jobs, &zn_runs, &zn_results)?);
-
-    // Time histories at 100 km/h (Figs. 6–7).
-    let hist_duration = if cfg.quick { Some(20.0) } else { None };
-    let vehicles = [VehicleKind::Mg1, VehicleKind::Mg2];
-    let hist = parallel(
-        &vehicles,
-        threads,
-        "studies: time histories",
-        cfg.progress,
-        |&v| history(v, hist_duration),
-    )?;
-    files.extend(outputs::write_histories(&cfg.out, &hist)?);
-
-    // Sweeps.
-    let all = jobs::jobs(cfg.quick);
-    let points = parallel(
-        &all,
-        threads,
-        "studies: sweeps",
-        cfg.progress,
-        jobs::Job::run,
-    )?;
-    let mut speed_sweep = Vec::new();
-    let mut magnet_sweep = Vec::new();
-    let mut sensitivity = Vec::new();
-    for (j, p) in all.iter().zip(points) {
-        match j.group {
-            Group::Speed => speed_sweep.push(p),
-            Group::Magnets => magnet_sweep.push(p),
-            Group::Seeds | Group::Dt | Group::Modes => sensitivity.push(p),
+    let (mut zn_jobs, mut zn_runs) = (Vec::new(), Vec::new());
+    let mut histories: Vec<(ModelKind, History)> = Vec::new();
+    let (mut speed, mut magnets, mut sensitivity) = (Vec::new(), Vec::new(), Vec::new());
+    for (task, outcome) in all.iter().zip(outcomes) {
+        match (task, outcome) {
+            (Task::Zn(j), Outcome::Zn(r)) => {
+                zn_jobs.push(j.clone());
+                zn_runs.push(r);
+            }
+            (Task::History { model, .. }, Outcome::History(h)) => histories.push((*model, h)),
+            (Task::Sweep(j), Outcome::Sweep(p)) => match j.group {
+                Group::Speed => speed.push(p),
+                Group::Magnets => magnets.push(p),
+                Group::Seeds | Group::Dt | Group::Modes => sensitivity.push(p),
+            },
+            _ => anyhow::bail!("a task's outcome is of another kind: the shard files are damaged"),
         }
     }
-    files.extend(outputs::write_sweeps(
-        &cfg.out,
-        &speed_sweep,
-        &magnet_sweep,
-        &sensitivity,
-    )?);
-    let claims = claims::evaluate(&speed_sweep, &magnet_sweep);
+    let zn_results = if zn_jobs.is_empty() {
+        Vec::new()
+    } else {
+        let r = zn::analyse(&zn_jobs, &zn_runs);
+        files.extend(zn::write(out, &zn_jobs, &zn_runs, &r)?);
+        r
+    };
+    let mut claims = Vec::new();
+    for &model in &plan.models {
+        let hist: Vec<History> = histories
+            .iter()
+            .filter(|(m, _)| *m == model)
+            .map(|(_, h)| h.clone())
+            .collect();
+        files.extend(outputs::write_histories(out, model, &hist)?);
+        let of = |pts: &[Point]| -> Vec<Point> {
+            pts.iter().filter(|p| p.model == model).cloned().collect()
+        };
+        let (s, m) = (of(&speed), of(&magnets));
+        files.extend(outputs::write_sweep_figures(out, model, &s, &m)?);
+        claims.extend(claims::evaluate(model, &s, &m));
+    }
+    files.extend(outputs::write_tables(out, &speed, &magnets, &sensitivity)?);
     let json = StudiesJson {
-        quick: cfg.quick,
+        quick: plan.quick,
+        models: plan.models.clone(),
         zn: zn_results,
-        speed_sweep,
-        magnet_sweep,
+        speed_sweep: speed,
+        magnet_sweep: magnets,
         sensitivity,
-        claims,
+        claims: claims.clone(),
         files: files
             .iter()
             .map(|p| {
@@ -151,24 +206,8 @@ pub fn run(cfg: &StudyConfig) -> Result<()> {
             })
             .collect(),
     };
-    let path = cfg.out.join("studies.json");
+    let path = out.join("studies.json");
     std::fs::write(&path, serde_json::to_string_pretty(&json)? + "\n")
         .with_context(|| format!("cannot write {}", path.display()))?;
-    if cfg.progress || std::io::stderr().is_terminal() {
-        eprintln!(
-            "studies: {} crossings in {:.0} s; results in {}",
-            all.len() + zn_jobs.len() + 2,
-            started.elapsed().as_secs_f64(),
-            cfg.out.display()
-        );
-        for c in &json.claims {
-            eprintln!(
-                "  claim {}: {} — {}",
-                c.id,
-                if c.holds { "holds" } else { "does not hold" },
-                c.claim
-            );
-        }
-    }
-    Ok(())
+    Ok(claims)
 }

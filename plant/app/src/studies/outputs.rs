@@ -1,16 +1,35 @@
-//! The studies' files: CSV tables of every crossing and the paper's figures.
+//! The studies' files: CSV tables of every crossing (a row per crossing, every model) and the
+//! paper's figures, one set per model (the paper's under its names, the EMS's with `_ems`).
 
 use super::jobs::{Excitation, Point};
-use super::History;
+use super::tasks::History;
 use crate::output::csv::write_csv;
 use crate::plot::{Chart, Panel, Series};
 use anyhow::Result;
+use maglev_shared::params::ModelKind;
 use std::path::{Path, PathBuf};
 
-pub fn write_histories(dir: &Path, hist: &[History]) -> Result<Vec<PathBuf>> {
+/// `""` for the paper's files, `"_ems"` for the EMS's.
+pub fn suffix(model: ModelKind) -> &'static str {
+    match model {
+        ModelKind::Paper => "",
+        ModelKind::Ems => "_ems",
+    }
+}
+
+/// " (EMS)" in a figure's title for the EMS, nothing for the paper's.
+fn title_note(model: ModelKind) -> &'static str {
+    match model {
+        ModelKind::Paper => "",
+        ModelKind::Ems => " (EMS)",
+    }
+}
+
+pub fn write_histories(dir: &Path, model: ModelKind, hist: &[History]) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
+    let (sfx, note) = (suffix(model), title_note(model));
     for (h, name) in hist.iter().zip(["mg1", "mg2"]) {
-        let p = dir.join(format!("histories_{name}.csv"));
+        let p = dir.join(format!("histories{sfx}_{name}.csv"));
         write_csv(
             &p,
             "t_s,car_a_v_m_s2,car_a_l_m_s2,girder1_az_mid_m_s2,girder1_ay_mid_m_s2",
@@ -27,7 +46,7 @@ pub fn write_histories(dir: &Path, hist: &[History]) -> Result<Vec<PathBuf>> {
         h.t.iter().copied().zip(v.iter().copied()).collect()
     };
     let fig6 = Chart::new(
-        "Fig. 6 — midpoint acceleration of the car at 100 km/h",
+        format!("Fig. 6 — midpoint acceleration of the car at 100 km/h{note}"),
         "time (s)",
     )
     .panel(
@@ -40,7 +59,7 @@ pub fn write_histories(dir: &Path, hist: &[History]) -> Result<Vec<PathBuf>> {
             .series(Series::line("MG-1", pts(&hist[0], &hist[0].car_al)))
             .series(Series::line("MG-2", pts(&hist[1], &hist[1].car_al))),
     );
-    let p = dir.join("fig6_car_acceleration.svg");
+    let p = dir.join(format!("fig6_car_acceleration{sfx}.svg"));
     fig6.write(&p)?;
     files.push(p);
     let end = |h: &History| h.t.iter().copied().take_while(|&t| t < 3.0).count();
@@ -52,7 +71,7 @@ pub fn write_histories(dir: &Path, hist: &[History]) -> Result<Vec<PathBuf>> {
             .collect()
     };
     let fig7 = Chart::new(
-        "Fig. 7 — midspan acceleration of the first girder at 100 km/h",
+        format!("Fig. 7 — midspan acceleration of the first girder at 100 km/h{note}"),
         "time (s)",
     )
     .panel(
@@ -65,7 +84,7 @@ pub fn write_histories(dir: &Path, hist: &[History]) -> Result<Vec<PathBuf>> {
             .series(Series::line("MG-1", first(&hist[0], &hist[0].girder_ay)))
             .series(Series::line("MG-2", first(&hist[1], &hist[1].girder_ay))),
     );
-    let p = dir.join("fig7_girder_acceleration.svg");
+    let p = dir.join(format!("fig7_girder_acceleration{sfx}.svg"));
     fig7.write(&p)?;
     files.push(p);
     Ok(files)
@@ -73,7 +92,8 @@ pub fn write_histories(dir: &Path, hist: &[History]) -> Result<Vec<PathBuf>> {
 
 fn point_row(p: &Point) -> String {
     format!(
-        "{},{},{},{:?},{},{},{},{:e},{:e},{:e},{},{:e},{:e}",
+        "{},{},{},{},{:?},{},{},{},{:e},{:e},{:e},{},{:e},{:e}",
+        p.model.name(),
         p.vehicle,
         p.magnets,
         p.speed_kmh,
@@ -90,9 +110,10 @@ fn point_row(p: &Point) -> String {
     )
 }
 
-const POINT_HEADER: &str = "vehicle,magnets,speed_kmh,excitation,seed,dt_s,modes,a_v_max_m_s2,a_l_max_m_s2,gap_z_min_m,contact,uz1_mid_max_m,uy1_mid_max_m";
+const POINT_HEADER: &str = "model,vehicle,magnets,speed_kmh,excitation,seed,dt_s,modes,a_v_max_m_s2,a_l_max_m_s2,gap_z_min_m,contact,uz1_mid_max_m,uy1_mid_max_m";
 
-pub fn write_sweeps(
+/// The three tables, every model's crossings in each.
+pub fn write_tables(
     dir: &Path,
     speed: &[Point],
     magnets: &[Point],
@@ -108,6 +129,18 @@ pub fn write_sweeps(
         write_csv(&p, POINT_HEADER, pts.iter().map(point_row))?;
         files.push(p);
     }
+    Ok(files)
+}
+
+/// Figs. 9–11 of one model from its speed and magnet sweeps.
+pub fn write_sweep_figures(
+    dir: &Path,
+    model: ModelKind,
+    speed: &[Point],
+    magnets: &[Point],
+) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    let (sfx, note) = (suffix(model), title_note(model));
     let curve = |vehicle: &str, e: Excitation, f: fn(&Point) -> f64| -> Series {
         Series::with_markers(
             format!("{vehicle}, {}", e.label()),
@@ -119,13 +152,13 @@ pub fn write_sweeps(
     };
     for (file, title, ylabel, f) in [
         (
-            "fig9_al_max_vs_speed.svg",
+            "fig9_al_max_vs_speed",
             "Fig. 9 — a_l,max of the car against speed",
             "a_l,max (m/s²)",
             (|p: &Point| p.a_l_max) as fn(&Point) -> f64,
         ),
         (
-            "fig10_av_max_vs_speed.svg",
+            "fig10_av_max_vs_speed",
             "Fig. 10 — a_v,max of the car against speed",
             "a_v,max (m/s²)",
             |p: &Point| p.a_v_max,
@@ -137,8 +170,10 @@ pub fn write_sweeps(
                 panel = panel.series(curve(v, e, f));
             }
         }
-        let p = dir.join(file);
-        Chart::new(title, "speed (km/h)").panel(panel).write(&p)?;
+        let p = dir.join(format!("{file}{sfx}.svg"));
+        Chart::new(format!("{title}{note}"), "speed (km/h)")
+            .panel(panel)
+            .write(&p)?;
         files.push(p);
     }
     let mut panel = Panel::new("a_l,max (m/s²)");
@@ -151,9 +186,9 @@ pub fn write_sweeps(
                 .map(|p| (p.magnets as f64, p.a_l_max)),
         ));
     }
-    let p = dir.join("fig11_al_max_vs_magnets.svg");
+    let p = dir.join(format!("fig11_al_max_vs_magnets{sfx}.svg"));
     Chart::new(
-        "Fig. 11 — a_l,max against the number of magnets (100 km/h, M0 fixed)",
+        format!("Fig. 11 — a_l,max against the number of magnets (100 km/h, M0 fixed){note}"),
         "number of magnets K",
     )
     .panel(panel)

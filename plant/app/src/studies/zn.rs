@@ -11,10 +11,10 @@ use maglev_plant::car::VERTICAL;
 use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
 use maglev_shared::scenario::{Scenario, VehicleKind};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ZnJob {
     pub vehicle: VehicleKind,
     pub kp: f64,
