@@ -31,8 +31,8 @@ pub enum Task {
         vehicle: VehicleKind,
         duration_s: Option<f64>,
     },
-    /// One crossing of a sweep.
-    Sweep(Job),
+    /// One crossing of a sweep (boxed: a scenario is large beside the others).
+    Sweep(Box<Job>),
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -56,7 +56,11 @@ pub fn tasks(models: &[ModelKind], quick: bool) -> Vec<Task> {
                 duration_s: quick.then_some(20.0),
             });
         }
-        out.extend(jobs::jobs(quick, model).into_iter().map(Task::Sweep));
+        out.extend(
+            jobs::jobs(quick, model)
+                .into_iter()
+                .map(|j| Task::Sweep(Box::new(j))),
+        );
     }
     out
 }
