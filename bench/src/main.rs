@@ -26,6 +26,7 @@ use clap::{Parser, Subcommand};
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use maglev_shared::params::ModelKind;
 use step_cost::Case;
 
 #[derive(Debug, Parser)]
@@ -78,11 +79,21 @@ enum Cmd {
 }
 
 fn step_cases(quick: bool) -> Vec<Case> {
-    let mut cases = vec![Case {
-        magnets: 16,
-        modes: 20,
-        spans: 80,
-    }];
+    // The headline case of each model first, side by side.
+    let mut cases = vec![
+        Case {
+            model: ModelKind::Paper,
+            magnets: 16,
+            modes: 20,
+            spans: 80,
+        },
+        Case {
+            model: ModelKind::Ems,
+            magnets: 16,
+            modes: 20,
+            spans: 80,
+        },
+    ];
     let grid: (&[usize], &[usize], &[usize]) = if quick {
         (&[6, 32], &[10, 40], &[10, 400])
     } else {
@@ -92,6 +103,7 @@ fn step_cases(quick: bool) -> Vec<Case> {
         for &modes in grid.1 {
             for &spans in grid.2 {
                 let c = Case {
+                    model: ModelKind::Paper,
                     magnets,
                     modes,
                     spans,
@@ -141,11 +153,13 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
     let late = if cli.quick { 0.0 } else { 0.75 };
     let results = step_cost::measure(&cases, steps, 500, late)?;
     let mut t = report::Table::new(&[
-        "K", "modes", "spans", "mean µs", "p50 µs", "p99 µs", "max µs", "law µs", "rate kHz",
+        "model", "K", "modes", "spans", "mean µs", "p50 µs", "p99 µs", "max µs", "law µs",
+        "rate kHz",
     ]);
     let mut map = Map::new();
     for r in &results {
         t.row(vec![
+            r.case.model.name().to_string(),
             r.case.magnets.to_string(),
             r.case.modes.to_string(),
             r.case.spans.to_string(),
@@ -158,7 +172,12 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
         ]);
         map.insert(r.case.key(), serde_json::to_value(r)?);
     }
-    let fits = plots::fits(&results);
+    let paper: Vec<_> = results
+        .iter()
+        .filter(|r| r.case.model == ModelKind::Paper)
+        .cloned()
+        .collect();
+    let fits = plots::fits(&paper);
     let mut ft = report::Table::new(&[
         "K",
         "ns per mode·span",
@@ -177,7 +196,7 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
     }
     std::fs::create_dir_all(&cli.plots)?;
     let svg = cli.plots.join("step_cost.svg");
-    plots::step_cost_svg(&results, &svg)
+    plots::step_cost_svg(&paper, &svg)
         .with_context(|| format!("cannot write {}", svg.display()))?;
     out.section(
         "Plant step cost",
@@ -200,6 +219,20 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
         ),
         mg2.mean_ns <= 20_000.0,
     );
+    let ems = &results[1];
+    let ratio = ems.mean_ns / mg2.mean_ns;
+    out.target(
+        "EMS step vs the paper's, MG-2, 80 spans, 20 modes",
+        "≤ 1.2×",
+        format!(
+            "{ratio:.2}× (mean {:.1} vs {:.1} µs, interleaved)",
+            ems.mean_ns / 1e3,
+            mg2.mean_ns / 1e3
+        ),
+        ratio <= 1.2,
+    );
+    out.json
+        .insert("ratios_step_ems_vs_paper".into(), json!(ratio));
     let worst = fits.values().map(|f| f.r2).fold(1.0, f64::min);
     let dev = fits.values().map(|f| f.max_rel_dev).fold(0.0, f64::max);
     out.target(

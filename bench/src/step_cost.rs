@@ -6,20 +6,28 @@
 
 use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
+use maglev_shared::params::ModelKind;
 use maglev_shared::scenario::{Scenario, VehicleKind};
 use serde::Serialize;
 use std::time::Instant;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct Case {
+    pub model: ModelKind,
     pub magnets: usize,
     pub modes: usize,
     pub spans: usize,
 }
 
 impl Case {
+    /// `K/modes/spans` for the paper's model (the keys of earlier results), `ems/K/modes/spans`
+    /// for the EMS.
     pub fn key(&self) -> String {
-        format!("{}/{}/{}", self.magnets, self.modes, self.spans)
+        let k = format!("{}/{}/{}", self.magnets, self.modes, self.spans);
+        match self.model {
+            ModelKind::Paper => k,
+            ModelKind::Ems => format!("ems/{k}"),
+        }
     }
 }
 
@@ -50,6 +58,7 @@ struct Runner {
 impl Runner {
     fn new(case: Case) -> anyhow::Result<Self> {
         let scenario = Scenario {
+            model: case.model,
             vehicle: VehicleKind::Mg2,
             magnets: Some(case.magnets),
             modes: case.modes,
