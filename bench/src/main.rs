@@ -23,10 +23,10 @@ mod throughput;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use maglev_shared::params::ModelKind;
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use maglev_shared::params::ModelKind;
 use step_cost::Case;
 
 #[derive(Debug, Parser)]
