@@ -158,15 +158,13 @@ fn measure_pinned(
     match spec.transport {
         Transport::Iox => {
             let run = RunId::new(&format!("mb{}-{n}", std::process::id()))?;
-            let counts = {
-                let mut ping = IoxPing::create(&run, spec.wait == PongWait::Event)?;
-                let mut cmd = pong_command(bins, spec, max_s);
-                cmd.arg("--run-id").arg(run.as_str());
-                let mut child = Child::spawn(&mut cmd, "maglev-bench pong")?;
-                drive(&mut ping, &mut child, spec, duration, hist)
-            };
-            ipc::remove_leftovers::<Ipc>(&run);
-            counts
+            // Before the ping and the child, so it drops after both, on every path.
+            let _leftovers = ipc::Leftovers::<Ipc>::new(&run);
+            let mut ping = IoxPing::create(&run, spec.wait == PongWait::Event)?;
+            let mut cmd = pong_command(bins, spec, max_s);
+            cmd.arg("--run-id").arg(run.as_str());
+            let mut child = Child::spawn(&mut cmd, "maglev-bench pong")?;
+            drive(&mut ping, &mut child, spec, duration, hist)
         }
         Transport::Uds => {
             let path =

@@ -70,6 +70,8 @@ pub enum ClientError {
 /// Attaches to the run and serves it until the plant ends it.
 pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
     let run = &cfg.run;
+    // Before the node, so it drops after it and every port: the last one out cleans up.
+    let _leftovers = ipc::Leftovers::<S>::new(run);
     let node = ipc::node::<S>(run, "maglev-controller")?;
     let deadline = monotonic_ns() + cfg.connect_timeout.as_nanos() as u64;
 

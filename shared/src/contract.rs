@@ -9,7 +9,8 @@
 //! 3. the plant answers with `Welcome { accepted: 0 }` and stops if the hashes differ, or
 //!    `accepted: 1`; the controller then opens the data services and publishes
 //!    `Hello { kind = READY }`;
-//! 4. the plant publishes the [`ControllerSetup`](crate::messages::ControllerSetup), then one
+//! 4. the plant publishes the fault directives and then the
+//!    [`ControllerSetup`](crate::messages::ControllerSetup), then one
 //!    [`StateSample`](crate::messages::StateSample) per period, each answered by one
 //!    [`Command`](crate::messages::Command).
 

@@ -153,7 +153,7 @@ pub fn qos(channel: Channel) -> Qos {
         // The setup is published once per attach; a history of one lets a late opener read it.
         Channel::Setup => (1, 1),
         Channel::Wake => (0, 1),
-        // The whole schedule is sent at once after the setup.
+        // The whole schedule is sent at once, just before the setup.
         Channel::Control => (0, 64),
     };
     Qos {
@@ -362,6 +362,31 @@ pub fn clean_dead_nodes<S: Service>(run: &RunId) -> usize {
         CallbackProgression::Continue
     });
     removed
+}
+
+/// Cleans a run's iceoryx2 files when dropped, on every path out (errors and refusals too):
+/// dead peers' resources, then the run's management segment once no node of the run is alive.
+/// It must drop after the node and every port: declare it before the node as a local, or as
+/// the last field of a struct (fields drop in declaration order).
+pub struct Leftovers<S: Service> {
+    run: RunId,
+    _service: std::marker::PhantomData<S>,
+}
+
+impl<S: Service> Leftovers<S> {
+    pub fn new(run: &RunId) -> Self {
+        Self {
+            run: run.clone(),
+            _service: std::marker::PhantomData,
+        }
+    }
+}
+
+impl<S: Service> Drop for Leftovers<S> {
+    fn drop(&mut self) {
+        clean_dead_nodes::<S>(&self.run);
+        remove_leftovers::<S>(&self.run);
+    }
 }
 
 /// Removes the run's last iceoryx2 file — a small management segment in /dev/shm that iceoryx2

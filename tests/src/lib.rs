@@ -172,6 +172,19 @@ pub fn processes_with(needle: &str) -> Vec<u32> {
     pids
 }
 
+/// The iceoryx2 files run `id` still has in /dev/shm: none once it has ended, however it ended.
+pub fn shm_files_of(id: &str) -> Vec<String> {
+    let prefix = format!("mglv_{id}_");
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// A unique run id for a test.
 pub fn run_id(tag: &str) -> String {
     format!("t{}-{tag}", std::process::id() % 100_000)

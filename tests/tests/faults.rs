@@ -39,13 +39,7 @@ fn run_faults(name: &str, faults: &[&str], extra: &[&str]) -> (Value, std::path:
         "{name}: a process of run {id} outlived the plant"
     );
     // No stale iceoryx2 files of the run.
-    let prefix = format!("mglv_{id}_");
-    let left: Vec<String> = std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect();
+    let left = shm_files_of(&id);
     assert!(left.is_empty(), "{name}: stale shared memory {left:?}");
     (r, out)
 }

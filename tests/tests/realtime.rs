@@ -141,8 +141,10 @@ fn a_controller_built_against_another_layout_is_refused() {
     let _serial = serial();
     let alt = alt_layout_controller();
     let out = scratch("alt-layout");
+    let id = run_id("alt-layout");
     let mut cmd = plant();
-    cmd.args(["run", "--spans", "2", "--duration", "1", "--quiet", "--out"])
+    cmd.args(["run", "--spans", "2", "--duration", "1", "--quiet"])
+        .args(["--run-id", &id, "--out"])
         .arg(&out)
         .arg("--controller-bin")
         .arg(alt);
@@ -157,6 +159,11 @@ fn a_controller_built_against_another_layout_is_refused() {
         "{err}"
     );
     assert!(!out.join("report.json").exists());
+    assert_eq!(
+        shm_files_of(&id),
+        Vec::<String>::new(),
+        "a refusal left files"
+    );
 }
 
 #[test]

@@ -51,6 +51,7 @@ fn script(dir: &std::path::Path, name: &str, body: &str) -> std::path::PathBuf {
 fn a_controller_that_never_attaches_times_out_cleanly_and_is_not_orphaned() {
     let _serial = serial();
     let dir = scratch("never");
+    let id = run_id("never");
     let bin = script(&dir, "silent-controller-never", "exec sleep 300");
     let mut cmd = plant();
     cmd.args([
@@ -62,6 +63,8 @@ fn a_controller_that_never_attaches_times_out_cleanly_and_is_not_orphaned() {
         "--quiet",
         "--connect-timeout-s",
         "1",
+        "--run-id",
+        &id,
     ])
     .arg("--out")
     .arg(dir.join("out"))
@@ -85,6 +88,11 @@ fn a_controller_that_never_attaches_times_out_cleanly_and_is_not_orphaned() {
         "orphan controller left"
     );
     assert!(!dir.join("out/report.json").exists());
+    assert_eq!(
+        shm_files_of(&id),
+        Vec::<String>::new(),
+        "a failed start left files"
+    );
 }
 
 #[test]
@@ -97,8 +105,9 @@ fn a_controller_that_exits_at_once_is_reported() {
         "echo 'cannot start' >&2; exit 7",
     );
     let mut cmd = plant();
+    let id = run_id("exits");
     cmd.args(["run", "--spans", "2", "--duration", "1", "--quiet"])
-        .arg("--out")
+        .args(["--run-id", &id, "--out"])
         .arg(dir.join("out"))
         .arg("--controller-bin")
         .arg(&bin);
@@ -108,6 +117,11 @@ fn a_controller_that_exits_at_once_is_reported() {
     assert!(
         err.contains("exited during start-up") && err.contains('7'),
         "{err}"
+    );
+    assert_eq!(
+        shm_files_of(&id),
+        Vec::<String>::new(),
+        "a failed start left files"
     );
 }
 

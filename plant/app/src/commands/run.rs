@@ -92,6 +92,16 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
         .iter()
         .map(|f| f.parse::<Fault>())
         .collect::<Result<Vec<_>, _>>()?;
+    // The controller receives its whole schedule at once; more than the control channel holds
+    // would be lost silently.
+    let carried = faults
+        .iter()
+        .filter(|f| f.directive(0, scenario.dt_s, 0).is_some())
+        .count();
+    let room = maglev_shared::ipc::qos(maglev_shared::contract::Channel::Control).buffer;
+    if carried > room {
+        bail!("{carried} faults for the controller to carry out; a run takes at most {room}");
+    }
     if args.lost_after == 0 {
         bail!("--lost-after must be at least 1");
     }

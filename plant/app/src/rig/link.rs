@@ -73,6 +73,9 @@ pub struct PlantLink<S: Service> {
     control: ipc::Pub<S, FaultDirective>,
     wake: ipc::WakeNotifier<S>,
     _factories: Factories<S>,
+    /// Last, so it drops after the node and every port: a run leaves nothing, whichever way
+    /// it ends.
+    _leftovers: ipc::Leftovers<S>,
 }
 
 impl<S: Service> PlantLink<S> {
@@ -99,6 +102,7 @@ impl<S: Service> PlantLink<S> {
                 hello_f, welcome_f, setup_f, state_f, command_f, control_f, wake_f,
             ),
             _node: node,
+            _leftovers: ipc::Leftovers::new(&run),
             run,
         })
     }
@@ -142,10 +146,12 @@ impl<S: Service> PlantLink<S> {
         setup: &ControllerSetup,
         directives: &[FaultDirective],
     ) -> Result<(), LinkError> {
-        ipc::send(&self.setup, Channel::Setup, *setup)?;
+        // The schedule first, the setup last: a controller that has the setup has every
+        // directive too (it reads them once, before its first sample).
         for d in directives {
             ipc::send(&self.control, Channel::Control, *d)?;
         }
+        ipc::send(&self.setup, Channel::Setup, *setup)?;
         Ok(())
     }
 

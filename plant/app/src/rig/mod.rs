@@ -8,11 +8,12 @@
 //! - [`run`]: the loop, one period at a time; [`reply`]: what an arriving command is;
 //!   [`ruling`]: which command acts (the degraded modes);
 //! - [`faults`]: the fault schedule and timeline; [`status`]: the status line and memory samples;
-//!   [`spool`]: the time history written off the loop; [`report`]: the end table;
-//!   [`cleanup`]: nothing left behind.
+//!   [`spool`]: the time history written off the loop; [`report`]: the end table.
+//!
+//! Nothing is left behind: the link's last part ([`maglev_shared::ipc::Leftovers`]) cleans the
+//! run's iceoryx2 files when it drops, whichever way the run ends.
 
 pub mod attach;
-pub mod cleanup;
 pub mod clock;
 pub mod config;
 pub mod controller;

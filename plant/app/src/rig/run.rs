@@ -9,7 +9,7 @@
 //! Stages, in the order of a run: [`prepare`] (pin, budget, deadline), [`super::attach`], then
 //! per period [`Rig::period`] = faults due → restarts and handshakes → wait → publish →
 //! [`Rig::await_reply`] → [`super::ruling::rule`] → step and observe → bookkeeping; finally
-//! [`Rig::finish`] (report) and [`super::cleanup`].
+//! [`Rig::finish`] (report); dropping the link cleans up on every path.
 
 use super::attach::attach;
 use super::clock::Clock;
@@ -22,7 +22,7 @@ use super::ruling::{rule, Ruling, Situation};
 use super::spool::Spool;
 use super::status::{rss_kb, Monitor, Status};
 use super::supervisor::SupervisorThread;
-use super::{cleanup, RigError};
+use super::RigError;
 use crate::output::timeseries::CsvRows;
 use maglev_controller::ControlLaw;
 use maglev_plant::closed_loop::ClosedLoop;
@@ -129,7 +129,6 @@ enum Reply {
 struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
     cfg: &'a RunConfig,
     clock: C,
-    link: PlantLink<S>,
     supervisor: SupervisorThread,
     plan: FaultPlan,
     directives: Vec<FaultDirective>,
@@ -156,6 +155,8 @@ struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
     hold_periods: u64,
     magnets: usize,
     supply_limit_v: f64,
+    /// Last: dropped after the controller is stopped, it cleans what the run left in iceoryx2.
+    link: PlantLink<S>,
 }
 
 /// Runs the scenario over iceoryx2 service type `S` against `clock`. The time history goes to
@@ -561,9 +562,11 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             duration_s: sim.time_s(),
             memory: monitor.memory(),
         };
+        // The controller first (stopped and reaped), so that dropping the link (last) finds
+        // it dead and cleans what it left.
         drop(ctl);
         drop(supervisor);
-        cleanup::after_run(link);
+        drop(link);
         Ok((
             RunOutcome {
                 summary,
