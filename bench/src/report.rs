@@ -55,61 +55,7 @@ pub fn us(ns: u64) -> String {
     }
 }
 
-/// A Markdown table.
-pub struct Table {
-    head: Vec<String>,
-    rows: Vec<Vec<String>>,
-}
-
-impl Table {
-    pub fn new(head: &[&str]) -> Self {
-        Self {
-            head: head.iter().map(|s| s.to_string()).collect(),
-            rows: Vec::new(),
-        }
-    }
-
-    pub fn row(&mut self, cells: Vec<String>) {
-        self.rows.push(cells);
-    }
-
-    pub fn render(&self) -> String {
-        let n = self.head.len();
-        let mut w: Vec<usize> = self.head.iter().map(|h| h.chars().count()).collect();
-        for r in &self.rows {
-            for (i, c) in r.iter().enumerate().take(n) {
-                w[i] = w[i].max(c.chars().count());
-            }
-        }
-        let line = |cells: &[String]| {
-            let mut s = String::from("|");
-            for (i, width) in w.iter().enumerate() {
-                let c = cells.get(i).map(String::as_str).unwrap_or("");
-                let pad = width - c.chars().count();
-                if i == 0 {
-                    s += &format!(" {c}{} |", " ".repeat(pad));
-                } else {
-                    s += &format!(" {}{c} |", " ".repeat(pad));
-                }
-            }
-            s + "\n"
-        };
-        let mut s = line(&self.head);
-        s += "|";
-        for (i, width) in w.iter().enumerate() {
-            s += &if i == 0 {
-                format!(" {} |", "-".repeat(*width))
-            } else {
-                format!(" {}: |", "-".repeat(width.saturating_sub(1).max(1)))
-            };
-        }
-        s += "\n";
-        for r in &self.rows {
-            s += &line(r);
-        }
-        s
-    }
-}
+pub use maglev_plant_app::output::markdown::Table;
 
 /// Where and when the numbers were taken.
 #[derive(Debug, Clone, Serialize)]
@@ -191,10 +137,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn table_renders_markdown() {
-        let mut t = Table::new(&["a", "b"]);
-        t.row(vec!["x".into(), "12".into()]);
-        assert_eq!(t.render(), "| a |  b |\n| - | -: |\n| x | 12 |\n");
+    fn the_date_is_iso_8601_utc() {
         assert_eq!(utc_now().len(), 20);
     }
 }

@@ -90,3 +90,43 @@ fn every_rig_stage_the_readme_names_is_a_module_of_the_rig() {
         }
     }
 }
+
+/// The text between `<!-- BEGIN name -->` and `<!-- END name -->` in `doc`.
+fn embedded<'a>(doc: &'a str, name: &str) -> &'a str {
+    let begin = format!("<!-- BEGIN {name} -->\n");
+    let start = doc.find(&begin).expect("a BEGIN marker") + begin.len();
+    let end = doc[start..]
+        .find(&format!("<!-- END {name} -->"))
+        .expect("an END marker");
+    &doc[start..start + end]
+}
+
+#[test]
+fn results_md_is_the_report_the_committed_studies_json_renders_to() {
+    use maglev_plant_app::studies::report::render;
+    let dir = root().join("docs/results");
+    let text =
+        std::fs::read_to_string(dir.join("studies.json")).expect("docs/results/studies.json");
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        report == render(&json, "").unwrap(),
+        "docs/results/report.md is not what docs/results/studies.json renders to: rerun the studies"
+    );
+    let results = std::fs::read_to_string(root().join("docs/RESULTS.md")).unwrap();
+    assert!(
+        embedded(&results, "report.md") == render(&json, "results/").unwrap(),
+        "docs/RESULTS.md's generated section differs from docs/results/report.md: copy it in \
+         (figure links prefixed with results/)"
+    );
+    // Both models, full (not --quick), and every file the run lists is committed.
+    assert_eq!(json["models"], serde_json::json!(["paper", "ems"]));
+    assert_eq!(json["quick"], false);
+    for f in json["files"].as_array().unwrap() {
+        let f = f.as_str().unwrap();
+        assert!(
+            dir.join(f).is_file(),
+            "docs/results/{f} is listed but missing"
+        );
+    }
+}

@@ -154,3 +154,37 @@ fn three_shards_merged_write_exactly_what_one_run_writes() {
         assert!(!partial.join("bad").exists());
     }
 }
+
+#[test]
+fn the_committed_results_are_what_the_code_computes() {
+    let _serial = serial();
+    // The full studies of both models, as docs/RESULTS.md says they were made.
+    let out = scratch("studies-full");
+    let mut cmd = plant();
+    cmd.args(["studies", "--model", "both", "--quiet", "--out"])
+        .arg(&out);
+    let o = run_with_watchdog(cmd, Duration::from_secs(1200));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/results");
+    let names = |d: &Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(
+        names(&committed),
+        names(&out),
+        "docs/results has other files"
+    );
+    for f in names(&out) {
+        assert!(
+            std::fs::read(out.join(&f)).unwrap() == std::fs::read(committed.join(&f)).unwrap(),
+            "docs/results/{f} is not what the code computes now: rerun \
+             `maglev-plant studies --model both --out docs/results` and update docs/RESULTS.md"
+        );
+    }
+}

@@ -1,7 +1,8 @@
-//! What runs write: the output directory, the time history, and the fault plots.
+//! What runs write: the output directory, the time history, the fault plots, Markdown tables.
 
 pub mod csv;
 pub mod fault_plots;
+pub mod markdown;
 pub mod run_dir;
 pub mod timeseries;
 

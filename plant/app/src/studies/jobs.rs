@@ -69,6 +69,9 @@ pub struct Point {
     pub a_v_max: f64,
     pub a_l_max: f64,
     pub gap_z_min: f64,
+    pub gap_z_max: f64,
+    /// Fraction of magnet-periods at the supply limit.
+    pub saturated_fraction: f64,
     pub contact: bool,
     pub uz1_mid_max: f64,
     pub uy1_mid_max: f64,
@@ -206,6 +209,8 @@ impl Job {
             a_v_max: sum.vehicle.a_v_max,
             a_l_max: sum.vehicle.a_l_max,
             gap_z_min: sum.vehicle.gap_z_min,
+            gap_z_max: sum.vehicle.gap_z_max,
+            saturated_fraction: sum.vehicle.saturated_fraction,
             contact: sum.vehicle.contact,
             uz1_mid_max: sum.spans["1"].uz_mid_max,
             uy1_mid_max: sum.spans["1"].uy_mid_max,

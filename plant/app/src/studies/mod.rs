@@ -5,7 +5,8 @@
 //!
 //! - [`tasks`]: every crossing as one deterministic list, and what each gives;
 //! - [`jobs`]: the sweeps' crossings; [`zn`]: the Ziegler–Nichols tuning runs;
-//! - [`claims`]: the verdicts; [`outputs`]: the CSV files and the figures.
+//! - [`claims`]: the verdicts; [`outputs`]: the CSV files and the figures;
+//! - [`report`]: `report.md`, the tables and verdicts rendered from `studies.json`.
 //!
 //! Tasks are spread over the machine's cores by [`crate::parallel`], or sliced across machines
 //! with `--shard I/N` and joined by `maglev-plant merge` ([`crate::shard`]): the merge writes
@@ -14,6 +15,7 @@
 mod claims;
 pub mod jobs;
 mod outputs;
+pub mod report;
 pub mod tasks;
 mod zn;
 
@@ -127,6 +129,9 @@ fn print_claims(claims: &[claims::Claim]) {
     }
 }
 
+/// The Markdown report's file name.
+pub const REPORT: &str = "report.md";
+
 /// Everything `studies.json` holds.
 #[derive(Debug, Serialize)]
 struct StudiesJson {
@@ -189,6 +194,7 @@ fn assemble(
         claims.extend(claims::evaluate(model, &s, &m));
     }
     files.extend(outputs::write_tables(out, &speed, &magnets, &sensitivity)?);
+    files.push(out.join(REPORT));
     let json = StudiesJson {
         quick: plan.quick,
         models: plan.models.clone(),
@@ -206,8 +212,12 @@ fn assemble(
             })
             .collect(),
     };
+    let text = serde_json::to_string_pretty(&json)? + "\n";
     let path = out.join("studies.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&json)? + "\n")
-        .with_context(|| format!("cannot write {}", path.display()))?;
+    std::fs::write(&path, &text).with_context(|| format!("cannot write {}", path.display()))?;
+    // From the file's text, as a reader of studies.json would render it.
+    let md = report::render(&serde_json::from_str(&text)?, "")?;
+    let path = out.join(REPORT);
+    std::fs::write(&path, md).with_context(|| format!("cannot write {}", path.display()))?;
     Ok(claims)
 }

@@ -92,7 +92,7 @@ pub fn write_histories(dir: &Path, model: ModelKind, hist: &[History]) -> Result
 
 fn point_row(p: &Point) -> String {
     format!(
-        "{},{},{},{},{:?},{},{},{},{:e},{:e},{:e},{},{:e},{:e}",
+        "{},{},{},{},{:?},{},{},{},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e}",
         p.model.name(),
         p.vehicle,
         p.magnets,
@@ -104,13 +104,15 @@ fn point_row(p: &Point) -> String {
         p.a_v_max,
         p.a_l_max,
         p.gap_z_min,
+        p.gap_z_max,
+        p.saturated_fraction,
         p.contact,
         p.uz1_mid_max,
         p.uy1_mid_max
     )
 }
 
-const POINT_HEADER: &str = "model,vehicle,magnets,speed_kmh,excitation,seed,dt_s,modes,a_v_max_m_s2,a_l_max_m_s2,gap_z_min_m,contact,uz1_mid_max_m,uy1_mid_max_m";
+const POINT_HEADER: &str = "model,vehicle,magnets,speed_kmh,excitation,seed,dt_s,modes,a_v_max_m_s2,a_l_max_m_s2,gap_z_min_m,gap_z_max_m,saturated_fraction,contact,uz1_mid_max_m,uy1_mid_max_m";
 
 /// The three tables, every model's crossings in each.
 pub fn write_tables(
