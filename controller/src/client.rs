@@ -9,12 +9,9 @@ use maglev_shared::clock::{monotonic_ns, spin_until_ns};
 use maglev_shared::contract::{
     Channel, Hello, RunId, Welcome, HANDSHAKE_MAGIC, HELLO, LAYOUT_HASH, READY, SHUTDOWN_SEQ,
 };
-use maglev_shared::faults::{
-    FaultDirective, DIRECTIVE_CORRUPT, DIRECTIVE_DELAY, DIRECTIVE_DROP, DIRECTIVE_STALL,
-};
+use maglev_shared::faults::{ControllerFaults, FaultDirective};
 use maglev_shared::ipc::{self, IpcError, IpcNode, Service};
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
-use maglev_shared::rng::SplitMix64;
 use maglev_shared::rt;
 use std::time::Duration;
 
@@ -146,7 +143,12 @@ pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
         std::thread::sleep(Duration::from_micros(200));
     };
     let mut law = ControlLaw::new(&setup).map_err(ClientError::Setup)?;
-    Ok(serve(cfg, &ports, &mut law, &mut Faults::default())?)
+    Ok(serve(
+        cfg,
+        &ports,
+        &mut law,
+        &mut ControllerFaults::default(),
+    )?)
 }
 
 /// Opens a channel, retrying until `deadline` while the plant is still creating it.
@@ -171,59 +173,47 @@ fn retry_open<S: Service, T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     }
 }
 
-/// The faults the plant asked this controller to carry out (by sample number).
+/// The fault schedule the plant sent, read from the `control` channel.
+fn poll_faults<S: Service>(
+    faults: &mut ControllerFaults,
+    control: &ipc::Sub<S, FaultDirective>,
+) -> Result<(), IpcError> {
+    while let Some(d) = ipc::receive(control, Channel::Control)? {
+        faults.add(d.value);
+    }
+    Ok(())
+}
+
+/// Replies a delay directive holds back, each sent when due: a transport delay, so the
+/// controller goes on answering the samples in between (and under jitter a reply may overtake
+/// an earlier one, as on a real link).
 #[derive(Default)]
-struct Faults {
-    directives: Vec<FaultDirective>,
-    /// Stall directives already carried out (a stall happens once).
-    stalled: Vec<u32>,
+struct InFlight {
+    /// (due, reply), sorted by due time.
+    replies: Vec<(u64, Command)>,
 }
 
-/// What the directives say about one sample.
-#[derive(Default)]
-struct Misbehaviour {
-    stall_ns: u64,
-    delay_ns: u64,
-    drop: bool,
-    corrupt: bool,
-}
+impl InFlight {
+    fn hold(&mut self, due_ns: u64, cmd: Command) {
+        let at = self.replies.partition_point(|(d, _)| *d <= due_ns);
+        self.replies.insert(at, (due_ns, cmd));
+    }
 
-/// A draw for (directive, sample) that does not depend on which samples this process saw.
-fn draw(d: &FaultDirective, seq: u64) -> f64 {
-    SplitMix64::new(
-        d.seed ^ (d.id as u64).rotate_left(32) ^ seq.wrapping_mul(0x9E37_79B9_7F4A_7C15),
-    )
-    .next_f64()
-}
-
-impl Faults {
-    fn poll<S: Service>(&mut self, control: &ipc::Sub<S, FaultDirective>) -> Result<(), IpcError> {
-        while let Some(d) = ipc::receive(control, Channel::Control)? {
-            if !self.directives.iter().any(|x| x.id == d.value.id) {
-                self.directives.push(d.value);
+    /// Sends every reply due by now.
+    fn send_due<S: Service>(&mut self, port: &ipc::Pub<S, Command>) -> Result<(), IpcError> {
+        while let Some(&(due, mut cmd)) = self.replies.first() {
+            if monotonic_ns() < due {
+                break;
             }
+            self.replies.remove(0);
+            cmd.sent_ns = monotonic_ns();
+            ipc::send(port, Channel::Command, cmd)?;
         }
         Ok(())
     }
 
-    fn for_sample(&mut self, seq: u64) -> Misbehaviour {
-        let mut m = Misbehaviour::default();
-        for d in self.directives.iter().filter(|d| d.covers(seq)) {
-            match d.kind {
-                DIRECTIVE_STALL if !self.stalled.contains(&d.id) => {
-                    self.stalled.push(d.id);
-                    m.stall_ns = m.stall_ns.max(d.stall_ns);
-                }
-                DIRECTIVE_DELAY => {
-                    let span = d.delay_max_ns - d.delay_min_ns;
-                    m.delay_ns = d.delay_min_ns + (draw(d, seq) * span as f64) as u64;
-                }
-                DIRECTIVE_DROP => m.drop |= draw(d, seq) < d.probability,
-                DIRECTIVE_CORRUPT => m.corrupt = true,
-                _ => {}
-            }
-        }
-        m
+    fn next_due(&self) -> Option<u64> {
+        self.replies.first().map(|(d, _)| *d)
     }
 }
 
@@ -250,13 +240,15 @@ fn serve<S: Service>(
     cfg: &ClientConfig,
     ports: &Ports<S>,
     law: &mut ControlLaw,
-    faults: &mut Faults,
+    faults: &mut ControllerFaults,
 ) -> Result<Outcome, IpcError> {
     let silence_ns = cfg.silence.as_nanos() as u64;
     let mut cmd = Command::default();
     let mut last_seen = monotonic_ns();
-    faults.poll(&ports.control)?;
+    let mut in_flight = InFlight::default();
+    poll_faults(faults, &ports.control)?;
     while !rt::stop_requested() {
+        in_flight.send_due(&ports.command)?;
         match ports.state.receive().map_err(|source| IpcError::Receive {
             channel: Channel::State,
             source,
@@ -284,17 +276,26 @@ fn serve<S: Service>(
                 if m.drop {
                     continue;
                 }
-                if m.delay_ns > 0 {
-                    wait_from(received, m.delay_ns);
-                }
                 cmd.received_ns = received;
+                if m.delay_ns > 0 {
+                    in_flight.hold(received + m.delay_ns, cmd);
+                    in_flight.send_due(&ports.command)?;
+                    continue;
+                }
                 cmd.sent_ns = monotonic_ns();
                 ipc::send(&ports.command, Channel::Command, cmd)?;
             }
             None => {
                 match &ports.wake {
+                    // Sleeping on the event, but never past a reply in flight.
                     Some(l) => {
-                        let _ = l.timed_wait(|_| {}, Duration::from_millis(50));
+                        let wait = in_flight
+                            .next_due()
+                            .map_or(50_000_000, |d| d.saturating_sub(monotonic_ns()))
+                            .min(50_000_000);
+                        if wait > 0 {
+                            let _ = l.timed_wait(|_| {}, Duration::from_nanos(wait));
+                        }
                     }
                     None => std::hint::spin_loop(),
                 }
@@ -305,7 +306,7 @@ fn serve<S: Service>(
                     if ipc::alive_nodes::<S>(&cfg.run) <= 1 {
                         return Ok(Outcome::PlantGone);
                     }
-                    faults.poll(&ports.control)?;
+                    poll_faults(faults, &ports.control)?;
                     last_seen = now;
                 }
             }

@@ -7,6 +7,8 @@
 //! - [`simulation::Simulation`]: the state and its deterministic `step` — the seam that the
 //!   offline run and the real-time loop both call;
 //! - [`observe::Observer`]: the maxima and time-history rows a run reports;
+//! - [`timing`]: when a command takes effect in simulated time (drives, arrivals, the
+//!   emulated controller timing of lockstep and `simulate`);
 //! - [`closed_loop::ClosedLoop`]: plant and control law closed in one process.
 //!
 //! Physics modules: [`guideway`] (modal spans, pseudo-static support motion), [`car`] (rigid
@@ -24,3 +26,4 @@ pub mod model;
 pub mod newmark;
 pub mod observe;
 pub mod simulation;
+pub mod timing;

@@ -12,12 +12,17 @@
 //! 4. *equilibrium check* — repeat 3 until the unbalanced force norm (Eq. 45) is below the
 //!    tolerance. The modal equations are met exactly for given forces, so the unbalance is the
 //!    change of the magnet forces between iterations.
+//!
+//! A step's command may change within it ([`Simulation::step_drive`], the `arrival` command
+//! timing): the coils are integrated segment by segment (the gap taken linear over the step)
+//! and the lateral force and yaw moment are held at their time-weighted mean.
 
 use crate::car::{CarLoads, CarState, LATERAL, PITCH, VERTICAL, YAW};
 use crate::guideway::{Direction, Guideway, Stations};
 use crate::magnet::{MagnetForce, MagnetModel};
 use crate::model::Model;
 use crate::newmark::Newmark;
+use crate::timing::{Drive, MAX_SWITCHES};
 use maglev_shared::messages::{CarSample, Command, MagnetSample, StateSample};
 use maglev_shared::params::ModelKind;
 use maglev_shared::scenario::VehicleKind;
@@ -246,6 +251,23 @@ impl Simulation {
 
     /// Advances one period Δt with `cmd` held over it.
     pub fn step(&mut self, cmd: &Command) -> StepReport {
+        self.step_segments(&[(0.0, 1.0, cmd)])
+    }
+
+    /// Advances one period Δt driven by `drive`: the commands that act over it, in turn.
+    pub fn step_drive(&mut self, drive: &Drive) -> StepReport {
+        let end = drive.end();
+        let mut segments = [(0.0, 1.0, end); MAX_SWITCHES + 1];
+        let mut n = 0;
+        for (s, seg) in segments.iter_mut().zip(drive.segments()) {
+            *s = seg;
+            n += 1;
+        }
+        self.step_segments(&segments[..n])
+    }
+
+    /// One step under `segments`: (from, to, command), fractions of the step covering [0, 1].
+    fn step_segments(&mut self, segments: &[(f64, f64, &Command)]) -> StepReport {
         let t_new = (self.step + 1) as f64 * self.model.dt_s;
         if let Some((at_s, kg)) = self.payload_due {
             if t_new > at_s {
@@ -270,7 +292,7 @@ impl Simulation {
                     ..StepReport::default()
                 }
             }
-            VehicleKind::Mg1 | VehicleKind::Mg2 => self.solve_maglev(cmd),
+            VehicleKind::Mg1 | VehicleKind::Mg2 => self.solve_maglev(segments),
         };
         self.guideway.commit(&self.stations);
         self.step += 1;
@@ -308,19 +330,26 @@ impl Simulation {
         };
     }
 
-    /// Stages 3–4 for the magnet-borne car.
-    fn solve_maglev(&mut self, cmd: &Command) -> StepReport {
+    /// Stages 3–4 for the magnet-borne car, under the step's command segments.
+    fn solve_maglev(&mut self, segments: &[(f64, f64, &Command)]) -> StepReport {
         let v = self.model.vehicle;
         let limit = self.model.control.supply_limit_v;
         let k = self.offsets.len();
-        // The supply saturates whatever was asked.
+        let (_, _, end) = segments[segments.len() - 1];
+        // The supply saturates whatever was asked (counted on the command acting at the end).
         let mut saturated = 0;
-        for (m, &volts) in self.trial.iter_mut().zip(&cmd.voltage_v[..k]) {
+        for (m, &volts) in self.trial.iter_mut().zip(&end.voltage_v[..k]) {
             m.voltage_v = volts.clamp(-limit, limit);
             saturated += u32::from(volts.is_nan() || volts.abs() >= limit);
         }
-        self.lateral_force_n = cmd.lateral_force_n;
-        self.yaw_moment_nm = cmd.yaw_moment_nm;
+        // Forces applied as such act with their time-weighted mean (one segment: exactly).
+        let weighted = |f: fn(&Command) -> f64| {
+            let (from, to, first) = segments[0];
+            let rest = segments[1..].iter().map(|&(a, b, c)| (b - a) * f(c));
+            rest.fold((to - from) * f(first), |sum, x| sum + x)
+        };
+        self.lateral_force_n = weighted(|c| c.lateral_force_n);
+        self.yaw_moment_nm = weighted(|c| c.yaw_moment_nm);
         // Predictor: the forces of the last step.
         let mut force: [MagnetForce; maglev_shared::params::MAX_MAGNETS] =
             [MagnetForce::default(); maglev_shared::params::MAX_MAGNETS];
@@ -382,11 +411,13 @@ impl Simulation {
                 m.gap_z_rate = mm.gap_rate(vert_v, rz.rate_m_per_s, r_rate);
                 m.offset_y_m = v.gap_y0_m + lat - ry.disp_m - a;
                 m.offset_y_rate = lat_v - ry.rate_m_per_s - a_rate;
-                m.gamma = self.magnet_model.coil_step(
+                m.gamma = coil_over(
+                    mm,
                     self.model.dt_s,
-                    self.magnets[i].gamma,
-                    m.voltage_v,
-                    self.magnets[i].gap_z_m,
+                    limit,
+                    &self.magnets[i],
+                    segments,
+                    i,
                     m.gap_z_m,
                 );
                 m.force = self
@@ -419,6 +450,42 @@ impl Simulation {
         self.magnets.copy_from_slice(&self.trial);
         report
     }
+}
+
+/// Magnet `i`'s γ at the step's end from its state `last`, its coil integrated over each command
+/// segment in turn with the gap taken linear from its last value to `gap_new`.
+#[inline]
+fn coil_over(
+    magnet: &MagnetModel,
+    dt: f64,
+    limit: f64,
+    last: &MagnetState,
+    segments: &[(f64, f64, &Command)],
+    i: usize,
+    gap_new: f64,
+) -> f64 {
+    let gap0 = last.gap_z_m;
+    // The endpoints exactly, so that one segment is the plain step.
+    let gap_at = |f: f64| {
+        if f == 0.0 {
+            gap0
+        } else if f == 1.0 {
+            gap_new
+        } else {
+            gap0 + f * (gap_new - gap0)
+        }
+    };
+    let mut gamma = last.gamma;
+    for &(from, to, c) in segments {
+        gamma = magnet.coil_step(
+            (to - from) * dt,
+            gamma,
+            c.voltage_v[i].clamp(-limit, limit),
+            gap_at(from),
+            gap_at(to),
+        );
+    }
+    gamma
 }
 
 /// Each magnet's share of a lateral force and a yaw moment produced by the K magnets together:

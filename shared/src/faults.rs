@@ -8,8 +8,15 @@
 //! - `stall@T:D` — the controller stops answering for D (wall-clock) from T;
 //! - `delay@T1-T2:X` — every reply in [T1, T2) late by X; `delay@T1-T2:X-Y` — by a seeded random
 //!   delay uniform in [X, Y];
+//! - `jitter@T1-T2:J` — every reply in [T1, T2) late by a seeded random delay uniform in [0, J];
 //! - `drop@T1-T2:P` — each reply in [T1, T2) dropped with probability P (seeded);
 //! - `corrupt@T1-T2` — replies in [T1, T2) carry NaN or out-of-range voltages.
+//!
+//! A delay is a transport delay: the reply is computed at once and delivered late, while the
+//! controller goes on answering the next samples (so replies may overtake each other under
+//! jitter); a stall stops the controller itself. The same [`ControllerFaults`] decides what a
+//! fault does to each sample in a real controller and in the plant's emulation of one in
+//! simulated time (lockstep and `simulate`).
 
 use iceoryx2::prelude::ZeroCopySend;
 use std::fmt;
@@ -33,6 +40,11 @@ pub enum Fault {
         min_ns: u64,
         max_ns: u64,
     },
+    Jitter {
+        from_s: f64,
+        to_s: f64,
+        max_ns: u64,
+    },
     Drop {
         from_s: f64,
         to_s: f64,
@@ -46,7 +58,7 @@ pub enum Fault {
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum FaultParseError {
-    #[error("fault '{spec}': {reason}. Expected kill@T, restart@T, stall@T:D, delay@T1-T2:X[-Y], drop@T1-T2:P or corrupt@T1-T2 (T in s of simulated time, D/X/Y with a unit: 1500us, 2ms, 0.5s)")]
+    #[error("fault '{spec}': {reason}. Expected kill@T, restart@T, stall@T:D, delay@T1-T2:X[-Y], jitter@T1-T2:J, drop@T1-T2:P or corrupt@T1-T2 (T in s of simulated time, D/X/Y with a unit: 1500us, 2ms, 0.5s)")]
     Invalid { spec: String, reason: String },
 }
 
@@ -139,6 +151,17 @@ impl FromStr for Fault {
                     max_ns,
                 })
             }
+            "jitter" => {
+                let (w, j) = rest
+                    .split_once(':')
+                    .ok_or_else(|| err(spec, "jitter needs an amplitude: jitter@T1-T2:J"))?;
+                let (from_s, to_s) = window(spec, w)?;
+                Ok(Self::Jitter {
+                    from_s,
+                    to_s,
+                    max_ns: dur(j)?,
+                })
+            }
             "drop" => {
                 let (w, p) = rest
                     .split_once(':')
@@ -182,6 +205,11 @@ impl fmt::Display for Fault {
                 min_ns,
                 max_ns,
             } => write!(f, "delay@{from_s}-{to_s}:{}-{}", d(*min_ns), d(*max_ns)),
+            Self::Jitter {
+                from_s,
+                to_s,
+                max_ns,
+            } => write!(f, "jitter@{from_s}-{to_s}:{}", d(*max_ns)),
             Self::Drop {
                 from_s,
                 to_s,
@@ -198,6 +226,7 @@ impl Fault {
         match self {
             Self::Kill { at_s } | Self::Restart { at_s } | Self::Stall { at_s, .. } => *at_s,
             Self::Delay { from_s, .. }
+            | Self::Jitter { from_s, .. }
             | Self::Drop { from_s, .. }
             | Self::Corrupt { from_s, .. } => *from_s,
         }
@@ -210,6 +239,7 @@ impl Fault {
             Self::Restart { .. } => "restart",
             Self::Stall { .. } => "stall",
             Self::Delay { .. } => "delay",
+            Self::Jitter { .. } => "jitter",
             Self::Drop { .. } => "drop",
             Self::Corrupt { .. } => "corrupt",
         }
@@ -239,6 +269,15 @@ impl Fault {
                 d.kind = DIRECTIVE_DELAY;
                 (d.from_seq, d.until_seq) = (seq(from_s), seq(to_s));
                 (d.delay_min_ns, d.delay_max_ns) = (min_ns, max_ns);
+            }
+            Self::Jitter {
+                from_s,
+                to_s,
+                max_ns,
+            } => {
+                d.kind = DIRECTIVE_DELAY;
+                (d.from_seq, d.until_seq) = (seq(from_s), seq(to_s));
+                (d.delay_min_ns, d.delay_max_ns) = (0, max_ns);
             }
             Self::Drop {
                 from_s,
@@ -291,6 +330,78 @@ impl FaultDirective {
     pub fn covers(&self, seq: u64) -> bool {
         (self.from_seq..self.until_seq).contains(&seq)
     }
+
+    /// A uniform draw in [0, 1) for (this directive, sample `seq`) that does not depend on
+    /// which samples a process saw: the same in a real controller and in its emulation.
+    pub fn draw(&self, seq: u64) -> f64 {
+        crate::rng::SplitMix64::new(
+            self.seed ^ (self.id as u64).rotate_left(32) ^ seq.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        )
+        .next_f64()
+    }
+}
+
+/// What the fault schedule does to one sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Misbehaviour {
+    /// Stop answering (and reading) for this long from this sample on (ns).
+    pub stall_ns: u64,
+    /// Deliver this sample's reply late by this much (ns).
+    pub delay_ns: u64,
+    /// Compute the reply but never send it.
+    pub drop: bool,
+    /// Send NaN (even samples) or 1e6 V (odd samples) instead of the voltages.
+    pub corrupt: bool,
+}
+
+/// The faults a controller carries out, by sample number.
+#[derive(Debug, Clone, Default)]
+pub struct ControllerFaults {
+    directives: Vec<FaultDirective>,
+    /// Stall directives already carried out (a stall happens once).
+    stalled: Vec<u32>,
+}
+
+impl ControllerFaults {
+    pub fn new(directives: &[FaultDirective]) -> Self {
+        let mut f = Self::default();
+        for d in directives {
+            f.add(*d);
+        }
+        f
+    }
+
+    /// Adds a directive (one already known by its id is ignored: a resent schedule).
+    pub fn add(&mut self, d: FaultDirective) {
+        if !self.directives.iter().any(|x| x.id == d.id) {
+            self.directives.push(d);
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.directives.is_empty()
+    }
+
+    /// What the schedule does to sample `seq` (a stall only the first time it is met).
+    pub fn for_sample(&mut self, seq: u64) -> Misbehaviour {
+        let mut m = Misbehaviour::default();
+        for d in self.directives.iter().filter(|d| d.covers(seq)) {
+            match d.kind {
+                DIRECTIVE_STALL if !self.stalled.contains(&d.id) => {
+                    self.stalled.push(d.id);
+                    m.stall_ns = m.stall_ns.max(d.stall_ns);
+                }
+                DIRECTIVE_DELAY => {
+                    let span = d.delay_max_ns - d.delay_min_ns;
+                    m.delay_ns += d.delay_min_ns + (d.draw(seq) * span as f64) as u64;
+                }
+                DIRECTIVE_DROP => m.drop |= d.draw(seq) < d.probability,
+                DIRECTIVE_CORRUPT => m.corrupt = true,
+                _ => {}
+            }
+        }
+        m
+    }
 }
 
 #[cfg(test)]
@@ -325,6 +436,14 @@ mod tests {
                     to_s: 2.0,
                     min_ns: 100_000,
                     max_ns: 500_000_000,
+                },
+            ),
+            (
+                "jitter@0-5:300us",
+                Fault::Jitter {
+                    from_s: 0.0,
+                    to_s: 5.0,
+                    max_ns: 300_000,
                 },
             ),
             (
@@ -384,5 +503,20 @@ mod tests {
             .unwrap()
             .directive(0, 1e-3, 0)
             .is_none());
+    }
+
+    #[test]
+    fn the_schedule_stalls_once_and_draws_jitter_within_its_bounds() {
+        let fault = |s: &str, id| s.parse::<Fault>().unwrap().directive(id, 1e-3, 7).unwrap();
+        let mut f =
+            ControllerFaults::new(&[fault("stall@0.01:5ms", 0), fault("jitter@0-1:300us", 1)]);
+        assert_eq!(f.for_sample(9).stall_ns, 0);
+        assert_eq!(f.for_sample(10).stall_ns, 5_000_000);
+        assert_eq!(f.for_sample(10).stall_ns, 0, "a stall happens once");
+        let delays: Vec<u64> = (0..1000).map(|s| f.for_sample(s).delay_ns).collect();
+        assert!(delays.iter().all(|&d| d <= 300_000));
+        let mean = delays.iter().sum::<u64>() as f64 / 1000.0;
+        assert!((mean / 150_000.0 - 1.0).abs() < 0.1, "mean {mean}");
+        assert_eq!(f.for_sample(1000).delay_ns, 0, "outside its window");
     }
 }

@@ -79,8 +79,17 @@ pub struct LoopReport {
     pub late_wakeups: u64,
     /// Misses in periods where the plant woke in time: the loop's own misses.
     pub misses_excluding_late_wakeups: u64,
-    /// Commands that arrived for an earlier period: counted and discarded.
+    /// When a command takes effect (`arrival`, `period-start`, `next-period`).
+    #[serde(default)]
+    pub command_timing: String,
+    /// Commands that arrived after their period's deadline (for an earlier period).
     pub late_replies: u64,
+    /// Late replies that took effect when they arrived (`arrival`, `next-period`), and those
+    /// dropped: superseded by a newer command already applied, or (`period-start`) late at all.
+    #[serde(default)]
+    pub late_applied: u64,
+    #[serde(default)]
+    pub late_discarded: u64,
     /// Commands rejected as invalid (non-finite or out-of-range values, wrong sequence number).
     pub rejected_commands: u64,
     pub controller_restarts: u64,

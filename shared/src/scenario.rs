@@ -108,6 +108,47 @@ impl<'de> Deserialize<'de> for WaveSpeed {
     }
 }
 
+/// When a period's command takes effect in simulated time (docs/MODEL.md §8).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CommandTiming {
+    /// At the instant it arrived, counted from its period's start: the previous command holds
+    /// until then (in lockstep and `simulate`, arrival is emulated: `command_delay_s` and the
+    /// timing faults). A late reply still acts when it arrives, unless a newer one already has.
+    #[default]
+    Arrival,
+    /// From its period's start, whenever it arrived by the deadline (zero effective latency);
+    /// a late reply is discarded.
+    PeriodStart,
+    /// From the start of the next period: the fixed one-period delay of a classic sampled rig.
+    NextPeriod,
+}
+
+impl CommandTiming {
+    pub const ALL: [CommandTiming; 3] = [Self::Arrival, Self::PeriodStart, Self::NextPeriod];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Arrival => "arrival",
+            Self::PeriodStart => "period-start",
+            Self::NextPeriod => "next-period",
+        }
+    }
+}
+
+impl FromStr for CommandTiming {
+    type Err = ScenarioError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|t| t.name() == s)
+            .ok_or_else(|| ScenarioError::CommandTiming(s.to_string()))
+    }
+}
+
+/// The longest emulated command delay accepted (s).
+pub const MAX_COMMAND_DELAY_S: f64 = 10.0;
+
 fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
@@ -173,7 +214,14 @@ pub struct Scenario {
     pub lateral_reference: LateralReference,
     /// Treat the guideway as rigid (no modal response): for checks of the car alone.
     pub rigid_guideway: bool,
-    /// Fault schedule of a real-time run (`kill@5`, `stall@2:50ms`, …; see [`crate::faults`]).
+    /// When a command takes effect in simulated time.
+    pub command_timing: CommandTiming,
+    /// An emulated fixed transport delay of every command (s): in lockstep and `simulate`
+    /// only (a real-time run has the machine's own).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub command_delay_s: f64,
+    /// Fault schedule (`kill@5`, `stall@2:50ms`, …; see [`crate::faults`]): carried out for real
+    /// in a real-time run, in simulated time in lockstep and `simulate`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub faults: Vec<String>,
 }
@@ -207,6 +255,8 @@ impl Default for Scenario {
             ems_weights: None,
             lateral_reference: LateralReference::Guideway,
             rigid_guideway: false,
+            command_timing: CommandTiming::Arrival,
+            command_delay_s: 0.0,
             faults: Vec::new(),
         }
     }
@@ -309,6 +359,11 @@ impl Scenario {
                 return Err(ScenarioError::NotPositive("design_period_s", t));
             }
         }
+        if !(self.command_delay_s.is_finite()
+            && (0.0..=MAX_COMMAND_DELAY_S).contains(&self.command_delay_s))
+        {
+            return Err(ScenarioError::CommandDelay(self.command_delay_s));
+        }
         Ok(())
     }
 }
@@ -333,6 +388,10 @@ pub enum ScenarioError {
     Parse(String),
     #[error("{0}")]
     Fault(String),
+    #[error("unknown command timing '{0}': expected arrival, period-start or next-period")]
+    CommandTiming(String),
+    #[error("command_delay_s = {0} must be within 0..={MAX_COMMAND_DELAY_S} s")]
+    CommandDelay(f64),
 }
 
 #[cfg(test)]

@@ -119,18 +119,36 @@ fn a_stalled_controller_is_caught_by_the_deadlines_alone() {
 }
 
 #[test]
-fn late_replies_are_counted_and_never_applied() {
+fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
     let _serial = serial();
+    // 1.5 ms at a 1 ms period: every reply in the window misses its deadline.
     let (r, _) = run_faults("delay", &["delay@1-1.2:1500us"], &[]);
     let f = fault(&r, "delay@1-1.2:1500us");
     assert_eq!(f["kind"], "late_replies");
-    assert!(
-        r["loop"]["late_replies"].as_u64().unwrap() >= 100,
-        "{}",
-        r["loop"]
-    );
-    assert!(r["loop"]["deadline_misses"].as_u64().unwrap() >= 190);
+    let l = &r["loop"];
+    assert!(l["late_replies"].as_u64().unwrap() >= 100, "{l}");
+    assert!(l["deadline_misses"].as_u64().unwrap() >= 190, "{l}");
     assert!(f["recovered_at_s"].as_f64().unwrap() >= 1.2);
+    // `arrival` (the default): they act on arrival, none older than one applied.
+    assert_eq!(l["command_timing"], "arrival");
+    assert!(l["late_applied"].as_u64().unwrap() >= 100, "{l}");
+    assert_eq!(
+        l["late_applied"].as_u64().unwrap() + l["late_discarded"].as_u64().unwrap(),
+        l["late_replies"].as_u64().unwrap(),
+        "{l}"
+    );
+    // A slow controller is not a lost one: no fallback to the backup law.
+    assert_eq!(l["backup_periods"], 0, "{l}");
+    // `period-start`: today's semantics, every late reply discarded.
+    let (r, _) = run_faults(
+        "delay-period-start",
+        &["delay@1-1.2:1500us"],
+        &["--command-timing", "period-start"],
+    );
+    let l = &r["loop"];
+    assert_eq!(l["command_timing"], "period-start");
+    assert_eq!(l["late_applied"], 0, "{l}");
+    assert_eq!(l["late_discarded"], l["late_replies"], "{l}");
     // A delay well inside the deadline is absorbed: no systematic misses in its 200 periods
     // (a loaded machine may still cause a few of its own).
     let (r, _) = run_faults("small-delay", &["delay@1-1.2:100us-300us"], &[]);

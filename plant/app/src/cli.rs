@@ -4,7 +4,7 @@
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use maglev_shared::params::{GainSet, LateralReference, ModelKind};
-use maglev_shared::scenario::{Scenario, VehicleKind, WaveSpeed};
+use maglev_shared::scenario::{CommandTiming, Scenario, VehicleKind, WaveSpeed};
 use std::path::PathBuf;
 
 #[derive(Debug, Parser)]
@@ -126,9 +126,31 @@ pub struct ScenarioArgs {
     /// Treat the guideway as rigid (the supports still move).
     #[arg(long)]
     pub rigid_guideway: bool,
+    /// When a command takes effect in simulated time: arrival (at the instant it arrived,
+    /// counted from its period's start; late replies act when they arrive unless superseded),
+    /// period-start (from its period's start, zero effective latency; late replies discarded)
+    /// or next-period (a fixed one-period delay). [default: arrival]
+    #[arg(long, value_name = "MODE", value_parser = parse_command_timing)]
+    pub command_timing: Option<CommandTiming>,
+    /// An emulated fixed transport delay of every command (µs), in `simulate` and
+    /// `run --pace lockstep` (a real-time run has the machine's own; add one with --fault delay@…).
+    #[arg(long = "command-delay-us", value_name = "MICROSECONDS", value_parser = maglev_shared::units::parse_micros)]
+    pub command_delay_ns: Option<u64>,
+    /// Inject a fault (repeatable; added to the scenario's `faults`): kill@T, restart@T,
+    /// stall@T:D, delay@T1-T2:X or delay@T1-T2:X-Y (seeded random), jitter@T1-T2:J (uniform in
+    /// [0, J], seeded), drop@T1-T2:P, corrupt@T1-T2. T in s of simulated time; D, X, Y, J with
+    /// a unit (1500us, 2ms, 0.5s). A real-time run carries them out for real; lockstep and
+    /// `simulate` in simulated time, from the seed (kill and restart need `run`).
+    #[arg(long = "fault", value_name = "SPEC")]
+    pub faults: Vec<String>,
 }
 
 fn parse_vehicle(s: &str) -> Result<VehicleKind, String> {
+    s.parse()
+        .map_err(|e: maglev_shared::scenario::ScenarioError| e.to_string())
+}
+
+fn parse_command_timing(s: &str) -> Result<CommandTiming, String> {
     s.parse()
         .map_err(|e: maglev_shared::scenario::ScenarioError| e.to_string())
 }
@@ -213,6 +235,11 @@ impl ScenarioArgs {
         set!(payload_kg, self.payload_kg);
         set!(payload_at_s, self.payload_at_s);
         s.rigid_guideway |= self.rigid_guideway;
+        set!(command_timing, self.command_timing);
+        if let Some(ns) = self.command_delay_ns {
+            s.command_delay_s = ns as f64 * 1e-9;
+        }
+        s.faults.extend(self.faults.iter().cloned());
         s.validate()?;
         Ok(s)
     }
@@ -340,17 +367,13 @@ pub struct RunArgs {
     /// Lockstep: how long one command may take before the controller counts as lost (s).
     #[arg(long, value_name = "SECONDS", default_value = "10", value_parser = maglev_shared::units::parse_seconds)]
     pub lockstep_timeout_s: std::time::Duration,
-    /// Inject a fault (repeatable; added to the scenario's `faults`): kill@T, restart@T,
-    /// stall@T:D, delay@T1-T2:X or delay@T1-T2:X-Y (seeded random), drop@T1-T2:P, corrupt@T1-T2.
-    /// T in s of simulated time; D, X, Y with a unit (1500us, 2ms, 0.5s).
-    #[arg(long = "fault", value_name = "SPEC")]
-    pub faults: Vec<String>,
     /// Consecutive misses after which a living controller counts as stalled.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub lost_after: u64,
     /// What the plant does when the controller stops answering: hold the last command for
     /// --hold-ms, then the plant-side backup law (hold-then-backup) or zero voltage
-    /// (hold-then-zero); or zero voltage at once on detection (zero, a power loss).
+    /// (hold-then-zero); or zero voltage at once on detection (zero, a power loss); or hold the
+    /// last command for good (hold: no fallback, as in `simulate` and `margins`).
     #[arg(long, value_enum, default_value_t = OnLossArg::HoldThenBackup)]
     pub on_loss: OnLossArg,
     /// How long the last command is held before the degraded mode takes over (ms).
@@ -368,6 +391,8 @@ pub enum OnLossArg {
     HoldThenBackup,
     HoldThenZero,
     Zero,
+    /// Hold the last command however long the controller is gone (no fallback).
+    Hold,
 }
 
 /// Which models a study runs.

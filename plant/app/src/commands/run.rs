@@ -77,8 +77,13 @@ fn scenario(args: &RunArgs) -> Result<Scenario> {
         }
         scenario.dt_s = dt;
     }
-    scenario.faults.extend(args.faults.iter().cloned());
     scenario.validate()?;
+    if args.pace == PaceArg::Realtime && scenario.command_delay_s > 0.0 {
+        bail!(
+            "--command-delay-us (command_delay_s) is emulated in lockstep and simulate only: a \
+             real-time run has the machine's own delay; add one with --fault delay@T1-T2:D"
+        );
+    }
     if !matches!(scenario.vehicle, VehicleKind::Mg1 | VehicleKind::Mg2) {
         bail!("a real-time run needs a controlled vehicle: --vehicle mg1 or mg2");
     }
@@ -154,6 +159,7 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
             OnLossArg::HoldThenBackup => OnLoss::HoldThenBackup,
             OnLossArg::HoldThenZero => OnLoss::HoldThenZero,
             OnLossArg::Zero => OnLoss::Zero,
+            OnLossArg::Hold => OnLoss::Hold,
         },
         hold_ns: args.hold.as_nanos() as u64,
         physics: !args.no_physics,

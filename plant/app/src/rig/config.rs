@@ -33,6 +33,9 @@ pub enum OnLoss {
     HoldThenZero,
     /// Zero voltage as soon as the loss is detected (power loss).
     Zero,
+    /// Hold the last command for as long as no new one acts: no fallback, so a margin measured
+    /// is the controller's and the plant's (what `simulate` and `margins` do).
+    Hold,
 }
 
 /// Where the controller comes from.

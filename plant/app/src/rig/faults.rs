@@ -79,6 +79,7 @@ impl FaultPlan {
                 let start_seq = seq(f.start_s());
                 let end_seq = match *f {
                     Fault::Delay { to_s, .. }
+                    | Fault::Jitter { to_s, .. }
                     | Fault::Drop { to_s, .. }
                     | Fault::Corrupt { to_s, .. } => seq(to_s),
                     Fault::Stall { at_s, duration_ns } => seq(at_s + duration_ns as f64 * 1e-9),

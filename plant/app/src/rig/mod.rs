@@ -51,6 +51,10 @@ pub enum RigError {
     Uncontrolled,
     #[error("control law")]
     Law(#[from] maglev_controller::LawError),
+    #[error(transparent)]
+    ClosedLoop(#[from] maglev_plant::closed_loop::ClosedLoopError),
+    #[error(transparent)]
+    Timing(#[from] maglev_plant::timing::EmulationError),
     #[error("writing results")]
     Io(#[from] std::io::Error),
 }

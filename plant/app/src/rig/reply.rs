@@ -15,7 +15,8 @@ pub enum Verdict {
     Answer,
     /// An answer to this period with the wrong magnet count or values out of range.
     Invalid,
-    /// An answer to an earlier period: counted, never applied out of order.
+    /// A valid answer to an earlier period: it acts when it arrives (`arrival`) unless a newer
+    /// one already has; never out of order.
     Late,
     /// A second answer to this period, or one to a period not yet sampled.
     Unexpected,
@@ -46,7 +47,12 @@ pub fn classify(
             Verdict::Invalid
         }
     } else if cmd.answers_seq < seq {
-        Verdict::Late
+        // A late reply may still act (`arrival`): it must be as valid as a timely one.
+        if valid(cmd, magnets, supply_limit_v) {
+            Verdict::Late
+        } else {
+            Verdict::Invalid
+        }
     } else {
         Verdict::Unexpected
     }
@@ -79,6 +85,11 @@ mod tests {
         assert_eq!(
             classify(&command(4, 25.0), 5, false, 2, 250.0),
             Verdict::Late
+        );
+        assert_eq!(
+            classify(&command(4, f64::NAN), 5, false, 2, 250.0),
+            Verdict::Invalid,
+            "a late reply is checked like any other"
         );
         assert_eq!(
             classify(&command(6, 25.0), 5, false, 2, 250.0),

@@ -30,6 +30,8 @@ pub struct Situation {
 pub fn rule(s: Situation, hold_periods: u64, on_loss: OnLoss) -> Ruling {
     if s.answered {
         Ruling::Controller
+    } else if on_loss == OnLoss::Hold {
+        Ruling::Held
     } else if on_loss == OnLoss::Zero && s.lost {
         Ruling::Zero
     } else if s.consecutive_misses <= hold_periods {
@@ -70,6 +72,14 @@ mod tests {
             assert_eq!(rule(at(false, true, 20), 20, on_loss), Ruling::Held);
             assert_eq!(rule(at(false, true, 21), 20, on_loss), after);
         }
+    }
+
+    #[test]
+    fn hold_never_falls_back() {
+        assert_eq!(
+            rule(at(false, true, 100_000), 20, OnLoss::Hold),
+            Ruling::Held
+        );
     }
 
     #[test]

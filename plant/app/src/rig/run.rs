@@ -29,6 +29,7 @@ use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
 use maglev_plant::observe::{CarReading, Observer};
 use maglev_plant::simulation::Simulation;
+use maglev_plant::timing::{Arrivals, Due, Emulation, Fate};
 use maglev_shared::clock::{monotonic_ns, Schedule, Waiting};
 use maglev_shared::contract::RunId;
 use maglev_shared::faults::FaultDirective;
@@ -37,6 +38,7 @@ use maglev_shared::latency::{Histograms, LatencyRecorder, Metric, Percentiles};
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
 use maglev_shared::report::{LoopReport, ProcessReport, RunReport, Summary};
 use maglev_shared::rt::{self, RtOutcome};
+use maglev_shared::scenario::CommandTiming;
 use std::io::Write;
 use std::time::Duration;
 
@@ -48,12 +50,18 @@ pub struct RunOutcome {
     pub windows: Vec<(String, f64, Option<f64>, Option<f64>)>,
 }
 
+/// The latest fraction of a period a command can act at.
+const LAST_INSTANT: f64 = 1.0 - 1e-9;
+
 /// The plant's own budget per period with `--no-physics` (ns).
 const NO_PHYSICS_BUDGET_NS: u64 = 5_000;
 
 /// Times a few hundred steps of the same model to set the default deadline.
 fn step_budget_ns(model: &Model) -> Result<u64, RigError> {
-    let mut probe = ClosedLoop::new(model.clone())?;
+    // The physics alone: the run's faults are the rig's business, not the probe's.
+    let mut probe_model = model.clone();
+    probe_model.scenario.faults.clear();
+    let mut probe = ClosedLoop::new(probe_model)?;
     let mut costs = Vec::with_capacity(300);
     for _ in 0..300 {
         if probe.finished() {
@@ -118,11 +126,16 @@ fn waiting_name(w: Waiting) -> String {
 }
 
 /// How a period's wait for the command ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(clippy::large_enum_variant)] // one on the stack per period; a box would allocate in the loop
 enum Reply {
-    Answered,
+    /// This period's command, and when (wall clock, from the period's start) it arrived.
+    Answered(Command, Due),
     /// Nothing valid by the deadline (or the controller is not awaited).
     Missed,
+    /// Nothing for this period by the deadline, but a late reply to an earlier one that will
+    /// act (`arrival`, `next-period`): a slow controller, not a lost one.
+    LateOnly,
 }
 
 /// Everything the loop owns while it runs.
@@ -143,8 +156,11 @@ struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
     /// The plant-side backup law runs in the shadow of the controller, on the same samples.
     backup: ControlLaw,
     backup_cmd: Command,
-    /// The last command applied (before the first answer: the nominal command).
-    held: Command,
+    /// The commands that arrived and when they act (before the first: the nominal command).
+    arrivals: Arrivals,
+    /// In lockstep, the controller's timing emulated in simulated time (the command delay and
+    /// the timing faults); `None` in real time, where they are real.
+    emulation: Option<Emulation>,
     zero: Command,
     latency: LatencyRecorder<Status>,
     step_cost: hdrhistogram::Histogram<u64>,
@@ -176,7 +192,12 @@ pub fn run<S: Service, C: Clock, W: Write + Send + 'static>(
     let supervisor = SupervisorThread::start::<S>()?;
     let setup = model.controller_setup().ok_or(RigError::Uncontrolled)?;
     let plan = FaultPlan::new(&cfg.faults, model.dt_s);
-    let directives = plan.directives(cfg.fault_seed);
+    // In lockstep the plant emulates the timing faults in simulated time; the controller is
+    // told of them only in real time, where it carries them out.
+    let directives = match cfg.pace {
+        Pace::Realtime => plan.directives(cfg.fault_seed),
+        Pace::Lockstep => Vec::new(),
+    };
     let link = PlantLink::<S>::create(run_id.clone())?;
     let ctl = attach(&link, &supervisor, cfg, &setup, &directives)?;
     let mut rig = Rig::new(
@@ -217,6 +238,17 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
     ) -> Result<Self, RigError> {
         let magnets = model.vehicle.magnets;
         let supply_limit_v = model.control.supply_limit_v;
+        let timing = model.scenario.command_timing;
+        let emulation = match cfg.pace {
+            Pace::Lockstep => Some(Emulation::new(
+                model.scenario.command_delay_s,
+                model.dt_s,
+                &cfg.faults,
+                cfg.fault_seed,
+                true,
+            )?),
+            Pace::Realtime => None,
+        };
         let sim = Simulation::new(model);
         let mut observer = Observer::new(&sim, csv.is_some().then_some(every));
         let mut rows = match csv {
@@ -246,6 +278,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 step_budget_ns: prepared.step_budget_ns,
                 pace: cfg.pace.name().into(),
                 waiting: waiting_name(cfg.waiting),
+                command_timing: timing.name().into(),
                 ..LoopReport::default()
             },
             status: Status {
@@ -277,7 +310,8 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             rows,
             sample,
             backup,
-            held,
+            arrivals: Arrivals::new(timing, &held),
+            emulation,
             latency,
             magnets,
             supply_limit_v,
@@ -314,16 +348,48 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 .record(Metric::WakeupLate, woke.saturating_sub(period_start));
         }
         self.sim.sample(&mut self.sample);
-        let sent = self.link.publish_state(&mut self.sample, self.cfg.notify)?;
-        let reply_deadline = match self.cfg.pace {
-            Pace::Realtime => period_start + self.deadline_ns,
-            Pace::Lockstep => sent + self.cfg.lockstep_timeout.as_nanos() as u64,
+        let fate = self.emulation.as_mut().map(|e| e.fate(seq));
+        let reply = if fate == Some(Fate::Stalled) {
+            // An emulated stall: the controller does not read this sample at all.
+            self.lp.deadline_misses += 1;
+            Reply::Missed
+        } else {
+            let sent = self.link.publish_state(&mut self.sample, self.cfg.notify)?;
+            let reply_deadline = match self.cfg.pace {
+                Pace::Realtime => period_start + self.deadline_ns,
+                Pace::Lockstep => sent + self.cfg.lockstep_timeout.as_nanos() as u64,
+            };
+            let late_wakeup = self.cfg.pace == Pace::Realtime && sent >= reply_deadline;
+            self.lp.late_wakeups += u64::from(late_wakeup);
+            self.await_reply(seq, t_s, period_start, sent, reply_deadline, late_wakeup)?
         };
-        let late_wakeup = self.cfg.pace == Pace::Realtime && sent >= reply_deadline;
-        self.lp.late_wakeups += u64::from(late_wakeup);
-        let reply = self.await_reply(seq, t_s, sent, reply_deadline, late_wakeup)?;
+        let reply = self.arrive(reply, fate, seq, t_s);
         let ruling = self.account(reply, seq, t_s);
         self.step(ruling, seq)
+    }
+
+    /// Sends the period's reply on its way: at its wall-clock arrival in real time, at its
+    /// emulated one in lockstep (where a dropped or corrupt reply counts as missed).
+    fn arrive(&mut self, reply: Reply, fate: Option<Fate>, seq: u64, t_s: f64) -> Reply {
+        let Reply::Answered(cmd, arrived) = reply else {
+            return reply;
+        };
+        match fate {
+            None => self.arrivals.arrive(arrived, &cmd),
+            Some(Fate::Arrives(due)) => self.arrivals.arrive(due, &cmd),
+            Some(Fate::Corrupt) => {
+                self.lp.rejected_commands += 1;
+                self.plan
+                    .event(Event::Rejected, seq, t_s, self.clock.now_ns());
+                self.lp.deadline_misses += 1;
+                return Reply::Missed;
+            }
+            Some(Fate::Dropped | Fate::Stalled) => {
+                self.lp.deadline_misses += 1;
+                return Reply::Missed;
+            }
+        }
+        reply
     }
 
     /// The supervisor's faults due at this period (kill, restart).
@@ -373,25 +439,41 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         &mut self,
         seq: u64,
         t_s: f64,
+        period_start: u64,
         sent: u64,
         reply_deadline: u64,
         late_wakeup: bool,
     ) -> Result<Reply, RigError> {
         let awaiting = self.ctl.awaited();
-        let mut answered = false;
+        let mut answer = None;
+        let mut late_acts = false;
+        let period_ns = self.cfg.period_ns as f64;
         loop {
             while let Some(received) = self.link.next_command()? {
                 let c = received.value;
                 let now = self.clock.now_ns();
-                match classify(&c, seq, answered, self.magnets, self.supply_limit_v) {
+                // Where in the schedule it arrived (a reply read late is dated when read).
+                let arrived = Due::after(seq, now.saturating_sub(period_start) as f64 / period_ns);
+                match classify(&c, seq, answer.is_some(), self.magnets, self.supply_limit_v) {
                     Verdict::Answer => {
-                        self.held = c;
-                        answered = true;
+                        // Accepted by its deadline, so within its period (if the plant itself
+                        // woke late, at the period's end).
+                        let within = Due {
+                            period: seq,
+                            fraction: if arrived.period == seq {
+                                arrived.fraction
+                            } else {
+                                LAST_INSTANT
+                            },
+                        };
+                        answer = Some((c, within));
                         self.record_latency(&c, sent, now);
                     }
                     Verdict::Late => {
                         self.lp.late_replies += 1;
                         self.plan.event(Event::LateReply, seq, t_s, now);
+                        self.arrivals.arrive(arrived, &c);
+                        late_acts |= self.arrivals.timing() != CommandTiming::PeriodStart;
                     }
                     Verdict::Invalid | Verdict::Unexpected => {
                         self.lp.rejected_commands += 1;
@@ -399,7 +481,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                     }
                 }
             }
-            if answered || !awaiting {
+            if answer.is_some() || !awaiting {
                 break;
             }
             if self.clock.now_ns() >= reply_deadline {
@@ -412,10 +494,10 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             }
             std::hint::spin_loop();
         }
-        Ok(if answered {
-            Reply::Answered
-        } else {
-            Reply::Missed
+        Ok(match answer {
+            Some((c, arrived)) => Reply::Answered(c, arrived),
+            None if late_acts => Reply::LateOnly,
+            None => Reply::Missed,
         })
     }
 
@@ -437,7 +519,9 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
     /// command acts.
     fn account(&mut self, reply: Reply, seq: u64, t_s: f64) -> Ruling {
         let now = self.clock.now_ns();
-        let answered = reply == Reply::Answered;
+        // A late reply that acts is a sign of life as good as an answer (the deadline miss is
+        // counted all the same).
+        let answered = matches!(reply, Reply::Answered(..) | Reply::LateOnly);
         if answered {
             self.ctl.consecutive_misses = 0;
             self.plan.event(Event::Applied, seq, t_s, now);
@@ -472,18 +556,28 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
 
     /// Steps the physics with the ruling's command, observes, and advances the schedule.
     fn step(&mut self, ruling: Ruling, seq: u64) -> Result<(), RigError> {
-        let applied = match ruling {
-            Ruling::Controller | Ruling::Held => &self.held,
-            Ruling::Backup => &self.backup_cmd,
-            Ruling::Zero => &self.zero,
-        };
         let t0 = self.clock.now_ns();
+        // The controller's commands act as they arrived; a degraded mode overrides them.
+        let override_cmd = match ruling {
+            Ruling::Controller | Ruling::Held => None,
+            Ruling::Backup => Some(&self.backup_cmd),
+            Ruling::Zero => Some(&self.zero),
+        };
+        if let Some(c) = override_cmd {
+            self.arrivals.overridden(seq, c);
+        }
         if self.cfg.physics {
-            self.sim.step(applied);
+            match override_cmd {
+                Some(c) => self.sim.step(c),
+                None => self.sim.step_drive(self.arrivals.drive(seq)),
+            };
             if let (Some(row), Some(w)) = (self.observer.observe(&self.sim), self.rows.as_mut()) {
                 w.write(row)?;
             }
         } else {
+            if override_cmd.is_none() {
+                self.arrivals.drive(seq);
+            }
             self.sim.step_frozen();
         }
         let t1 = self.clock.now_ns();
@@ -522,6 +616,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             cfg,
             clock,
             first_pid,
+            arrivals,
             ..
         } = self;
         link.send_shutdown();
@@ -530,6 +625,8 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             let _ = c.wait_or_stop(Duration::from_millis(500), Duration::from_millis(500));
         }
         lp.overruns = schedule.overruns;
+        lp.late_applied = arrivals.late_applied;
+        lp.late_discarded = arrivals.late_discarded;
         lp.controller_restarts = ctl.restarts;
         let totals = latency.finish(clock.now_ns(), status)?;
         lp.round_trip_ns = totals.percentiles(Metric::RoundTrip);
