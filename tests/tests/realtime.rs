@@ -94,25 +94,21 @@ fn a_short_realtime_run_completes_with_a_sane_report() {
     }
 }
 
-#[test]
-fn lockstep_equals_simulate_bit_for_bit() {
-    let _serial = serial();
-    let out = scratch("lockstep");
-    let sim = scratch("lockstep-sim");
-    let args = [
-        "--spans",
-        "6",
-        "--vehicle",
-        "mg1",
-        "--seed",
-        "7",
-        "--record-spans",
-        "1,6",
-    ];
+/// Runs `run --pace lockstep` and `simulate` with the same flags; both outputs must be equal.
+fn lockstep_and_simulate(tag: &str, args: &[&str]) -> serde_json::Value {
+    let out = scratch(&format!("lockstep-{tag}"));
+    let sim = scratch(&format!("lockstep-sim-{tag}"));
     let mut cmd = plant();
     cmd.arg("run")
         .args(args)
-        .args(["--pace", "lockstep", "--quiet", "--out"])
+        .args([
+            "--pace",
+            "lockstep",
+            "--on-loss",
+            "hold",
+            "--quiet",
+            "--out",
+        ])
         .arg(&out);
     let o = run_with_watchdog(cmd, LIMIT);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -129,11 +125,47 @@ fn lockstep_equals_simulate_bit_for_bit() {
             std::fs::read(sim.join(f)).unwrap(),
         );
         assert!(a.len() > 1000, "{f} is nearly empty");
-        assert!(a == b, "{f} of the lockstep run differs from simulate");
+        assert!(
+            a == b,
+            "{tag}: {f} of the lockstep run differs from simulate"
+        );
     }
     let r = read_json(&out.join("report.json"));
     assert_eq!(r["loop"]["pace"], "lockstep");
+    r
+}
+
+#[test]
+fn lockstep_equals_simulate_bit_for_bit() {
+    let _serial = serial();
+    let args = [
+        "--spans",
+        "6",
+        "--vehicle",
+        "mg1",
+        "--seed",
+        "7",
+        "--record-spans",
+        "1,6",
+    ];
+    let r = lockstep_and_simulate("plain", &args);
     assert_eq!(r["loop"]["deadline_misses"], 0);
+    // An emulated delay of one and a half periods, jitter, drops and a stall: the same run
+    // in both, from the seed.
+    let faults = [
+        "--command-delay-us",
+        "1500",
+        "--fault",
+        "jitter@0.5-1.5:800us",
+        "--fault",
+        "drop@1-1.5:0.2",
+        "--fault",
+        "stall@2:30ms",
+    ];
+    let r = lockstep_and_simulate("faults", &[&args[..], &faults[..]].concat());
+    let l = &r["loop"];
+    assert!(l["late_applied"].as_u64().unwrap() > 1000, "{l}");
+    assert!(l["deadline_misses"].as_u64().unwrap() >= 30 + 50, "{l}");
 }
 
 #[test]
@@ -197,5 +229,64 @@ fn two_runs_at_once_do_not_interfere() {
                 == std::fs::read(sim.join("timeseries.csv")).unwrap(),
             "run {seed} was disturbed by the other"
         );
+    }
+}
+
+#[test]
+fn a_real_delay_and_its_emulation_agree_on_the_car() {
+    let _serial = serial();
+    // 600 µs at a 1 ms period: the paper's MG-2 near its delay margin (0.70 ms predicted), so the
+    // delay shapes the response. Real: the controller holds every reply back; emulated: the plant
+    // delays each in simulated time.
+    let base = ["--spans", "3", "--duration", "3", "--quiet"];
+    let real = scratch("delay-real");
+    let mut cmd = plant();
+    cmd.arg("run")
+        .args(base)
+        .args(["--fault", "delay@0-3:600us", "--out"])
+        .arg(&real);
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let emulated = scratch("delay-emulated");
+    let mut cmd = plant();
+    cmd.arg("run")
+        .args(base)
+        .args(["--pace", "lockstep", "--command-delay-us", "600", "--out"])
+        .arg(&emulated);
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (r, e) = (
+        read_json(&real.join("report.json")),
+        read_json(&emulated.join("report.json")),
+    );
+    let rt = &r["loop"]["round_trip_ns"];
+    eprintln!(
+        "real round trip with the 600 µs delay: p50 {} µs, p99 {} µs, max {} µs; late replies {}",
+        rt["p50"].as_f64().unwrap() / 1e3,
+        rt["p99"].as_f64().unwrap() / 1e3,
+        rt["max"].as_f64().unwrap() / 1e3,
+        r["loop"]["late_replies"]
+    );
+    assert_eq!(r["vehicle"]["contact"], false);
+    let gap0 = 0.020;
+    for (key, excursion) in [
+        ("a_v_max", false),
+        ("a_l_max", false),
+        ("gap_z_min", true),
+        ("gap_z_max", true),
+    ] {
+        let (a, b) = (
+            r["vehicle"][key].as_f64().unwrap(),
+            e["vehicle"][key].as_f64().unwrap(),
+        );
+        // Gaps are compared by their excursion from nominal.
+        let (a, b) = if excursion {
+            ((a - gap0).abs(), (b - gap0).abs())
+        } else {
+            (a, b)
+        };
+        let err = (a - b).abs() / b;
+        eprintln!("{key}: real {a:.6} emulated {b:.6} ({:.2} %)", err * 100.0);
+        assert!(err < 0.05, "{key}: real {a} vs emulated {b}");
     }
 }
