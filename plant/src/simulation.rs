@@ -33,6 +33,8 @@ pub const TOLERANCE_N: f64 = 1.0e-3;
 pub const MAX_ITERATIONS: u32 = 50;
 /// Under-relaxation of the force iteration while a skid touches the rail.
 const CONTACT_RELAXATION: f64 = 0.3;
+/// The least it is relaxed to when the iteration still diverges.
+const MIN_RELAXATION: f64 = 0.05;
 
 /// Per-magnet state at the end of the last step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -362,6 +364,7 @@ impl Simulation {
             ..StepReport::default()
         };
         let mut car_new = self.car;
+        let (mut relaxation, mut last_unbalance_sq) = (CONTACT_RELAXATION, f64::INFINITY);
         for iteration in 1..=MAX_ITERATIONS {
             // Corrector: car and loaded spans under the guessed forces.
             let mut loads: CarLoads = [
@@ -429,11 +432,17 @@ impl Simulation {
             // On the skids the contact stiffness makes the plain fixed-point map expansive (for
             // MG-2's light pitch mode by a factor of ~2): relax it then. Flying, the map contracts
             // by ~1e-5 and the forces are taken as they are.
+            // Should the map still grow (a longer step makes it more expansive), the relaxation
+            // is halved each time the unbalance grows.
             let on_skids = self.trial[..k].iter().any(|m| m.force.contact_n != 0.0);
+            if on_skids && unbalance_sq > last_unbalance_sq {
+                relaxation = (0.5 * relaxation).max(MIN_RELAXATION);
+            }
+            last_unbalance_sq = unbalance_sq;
             for (f, m) in force[..k].iter_mut().zip(&self.trial) {
                 if on_skids {
-                    f.z_n += CONTACT_RELAXATION * (m.force.z_n - f.z_n);
-                    f.y_n += CONTACT_RELAXATION * (m.force.y_n - f.y_n);
+                    f.z_n += relaxation * (m.force.z_n - f.z_n);
+                    f.y_n += relaxation * (m.force.y_n - f.y_n);
                     f.contact_n = m.force.contact_n;
                 } else {
                     *f = m.force;

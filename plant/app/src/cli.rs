@@ -35,6 +35,9 @@ pub enum Command {
     /// The paper's studies (Z-N tuning, time histories, speed and magnet sweeps, claims), in
     /// parallel, with CSV, SVG plots and studies.json.
     Studies(StudiesArgs),
+    /// A controller's timing margins — delay, jitter, drop rate, stall, period — predicted,
+    /// found by bisection in simulated time, and confirmed by real-time runs at 0.8× and 1.25×.
+    Margins(Box<MarginsArgs>),
     /// Join the shard files of `studies --shard I/N` (or `margins --shard I/N`) runs into the
     /// files one unsharded run writes.
     Merge(MergeArgs),
@@ -252,6 +255,10 @@ pub struct SimulateArgs {
     /// Output directory: scenario.toml, timeseries.csv, summary.json.
     #[arg(long, value_name = "DIR", default_value = "runs/simulate")]
     pub out: PathBuf,
+    /// Run even if the linearised levitation loop is unstable at this period (to watch a
+    /// controller fail; refused otherwise, naming the pole).
+    #[arg(long)]
+    pub allow_unstable: bool,
     #[command(flatten)]
     pub output: OutputArgs,
 }
@@ -311,6 +318,10 @@ pub struct RunArgs {
     /// Output directory: scenario.toml, timeseries.csv, summary.json, report.json, latency.hlog.
     #[arg(long, value_name = "DIR", default_value = "runs/run")]
     pub out: PathBuf,
+    /// Run even if the linearised levitation loop is unstable at this period (to watch a
+    /// controller fail, as the margins' confirmations do; refused otherwise, naming the pole).
+    #[arg(long)]
+    pub allow_unstable: bool,
     /// Control period (µs); the integration step equals it. [default: the scenario's dt, 1000]
     #[arg(long = "period-us", value_name = "MICROSECONDS", value_parser = maglev_shared::units::parse_micros)]
     pub period_ns: Option<u64>,
@@ -437,6 +448,65 @@ pub struct StudiesArgs {
     #[arg(long)]
     pub jobs: Option<usize>,
     /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Who answers the plant in the margins' runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MarginsControllerArg {
+    /// maglev-controller (or --controller-bin PATH), spawned by each run.
+    Builtin,
+    /// One you start yourself, attaching to --run-id for every run (start it in a loop).
+    External,
+}
+
+fn parse_dimension(s: &str) -> Result<crate::margins::dimension::Dimension, String> {
+    crate::margins::dimension::Dimension::parse(s)
+}
+
+#[derive(Debug, Args)]
+pub struct MarginsArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output directory: margins.json, margins.svg, and every child run's directory.
+    #[arg(long, value_name = "DIR", default_value = "runs/margins")]
+    pub out: PathBuf,
+    /// The dimensions to measure (comma-separated): delay_s, jitter_s, drop_rate, stall_s,
+    /// period_s. [default: all]
+    #[arg(long, value_name = "D,D,…", value_delimiter = ',', value_parser = parse_dimension)]
+    pub dimensions: Option<Vec<crate::margins::dimension::Dimension>>,
+    /// A run fails when a magnet touches or a gap leaves h_z0 ± this band (mm).
+    /// [default: 50 % of h_z0]
+    #[arg(long, value_name = "MM")]
+    pub gap_band_mm: Option<f64>,
+    /// The bisection's relative tolerance.
+    #[arg(long, default_value_t = 0.02)]
+    pub tolerance: f64,
+    /// Shorter runs (3 s of simulated time instead of 10) for a first look.
+    #[arg(long)]
+    pub quick: bool,
+    /// Who answers the plant: the built-in law (searched in this process, confirmed with
+    /// maglev-controller), or an external controller on --run-id.
+    #[arg(long, value_enum, default_value_t = MarginsControllerArg::Builtin)]
+    pub controller: MarginsControllerArg,
+    /// A controller program to spawn in every run instead of maglev-controller (it gets
+    /// --run-id ID like maglev-controller); the search then runs in lockstep with it.
+    #[arg(long, value_name = "PATH", conflicts_with = "controller")]
+    pub controller_bin: Option<PathBuf>,
+    /// The run id an external controller attaches to.
+    #[arg(long, default_value = "margins")]
+    pub run_id: String,
+    /// Skip the real-time confirmations (margins.json then has null realtime keys).
+    #[arg(long)]
+    pub no_realtime: bool,
+    /// Run only the I-th of N slices of the dimensions; `maglev-plant merge` joins them.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    pub shard: Option<crate::shard::Shard>,
+    /// Worker threads for the search. [default: the machine's cores]
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// No progress lines.
     #[arg(long)]
     pub quiet: bool,
 }

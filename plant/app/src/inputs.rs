@@ -78,16 +78,24 @@ pub fn record_file(path: &Path) -> Result<Record, InputError> {
 /// The model of a scenario, reading the record it names (relative paths from the working
 /// directory), refused if its levitation loop is unstable at its period.
 pub fn model(scenario: &Scenario) -> Result<Model, InputError> {
-    let model = if scenario.seismic && scenario.ground_motion != EMBEDDED_RECORD {
-        let record = record_file(Path::new(&scenario.ground_motion))?;
-        Model::with_record(scenario, &record)?
-    } else {
-        Model::build(scenario)?
-    };
+    let model = model_unchecked(scenario)?;
     match analysis::instability(&model) {
         None => Ok(model),
         Some(bad) => Err(InputError::Unstable(unstable_message(&model, &bad))),
     }
+}
+
+/// The scenario's model without the stability check: for runs that go past the loop's limits
+/// on purpose (`--allow-unstable`, the margins' searches).
+pub fn model_unchecked(scenario: &Scenario) -> Result<Model, InputError> {
+    Ok(
+        if scenario.seismic && scenario.ground_motion != EMBEDDED_RECORD {
+            let record = record_file(Path::new(&scenario.ground_motion))?;
+            Model::with_record(scenario, &record)?
+        } else {
+            Model::build(scenario)?
+        },
+    )
 }
 
 fn unstable_message(model: &Model, bad: &Instability) -> String {

@@ -10,11 +10,14 @@
 //! - [`plot`]: dependency-free SVG charts;
 //! - [`process`]: the supervised child process (the controller, the bench's and the tests'
 //!   processes);
-//! - [`studies`]: the paper's numerical studies.
+//! - [`studies`]: the paper's numerical studies;
+//! - [`margins`]: a controller's timing margins, predicted, found in simulated time and
+//!   confirmed in real time.
 
 pub mod cli;
 pub mod commands;
 pub mod inputs;
+pub mod margins;
 pub mod output;
 pub mod parallel;
 pub mod plot;

@@ -127,6 +127,27 @@ fn find(dir: &Path) -> Result<PathBuf, ShardError> {
         .ok_or_else(no)
 }
 
+/// The command (`studies`, `margins`) whose shard file the first of `dirs` holds.
+pub fn command_of(dirs: &[PathBuf]) -> Result<String, ShardError> {
+    let dir = dirs.first().ok_or(ShardError::Missing {
+        missing: Vec::new(),
+        have: 0,
+        total: 0,
+    })?;
+    let path = find(dir)?;
+    let text = std::fs::read_to_string(&path).map_err(|source| ShardError::Read {
+        path: path.clone(),
+        source,
+    })?;
+    #[derive(Deserialize)]
+    struct Head {
+        command: String,
+    }
+    let head: Head =
+        serde_json::from_str(&text).map_err(|source| ShardError::Parse { path, source })?;
+    Ok(head.command)
+}
+
 /// Reads the shard file of each directory, checks they belong to one run and cover every task
 /// once, and returns the plan and the results in task order.
 pub fn gather<P, R>(command: &str, dirs: &[PathBuf]) -> Result<(P, Vec<R>), ShardError>

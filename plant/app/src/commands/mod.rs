@@ -1,5 +1,6 @@
 //! The commands of `maglev-plant`, one module each.
 
+pub mod margins;
 pub mod params;
 pub mod run;
 pub mod simulate;
@@ -22,6 +23,10 @@ pub fn run(cli: Cli) -> Result<()> {
             progress: !args.quiet,
             shard: args.shard,
         }),
-        Command::Merge(args) => crate::studies::merge(&args.dirs, &args.out),
+        Command::Margins(args) => margins::run(*args),
+        Command::Merge(args) => match crate::shard::command_of(&args.dirs)?.as_str() {
+            "margins" => crate::margins::merge(&args.dirs, &args.out),
+            _ => crate::studies::merge(&args.dirs, &args.out),
+        },
     }
 }

@@ -18,7 +18,11 @@ pub fn run(args: RunArgs) -> Result<()> {
         Some(id) => RunId::new(id)?,
         None => RunId::generate(),
     };
-    let model = crate::inputs::model(&scenario)?;
+    let model = if args.allow_unstable {
+        crate::inputs::model_unchecked(&scenario)?
+    } else {
+        crate::inputs::model(&scenario)?
+    };
     // Everything is checked before anything is written.
     let mut cfg = config(&args, &scenario, &run_id)?;
     let dir = RunDir::create(&args.out)?;

@@ -11,7 +11,11 @@ use std::io::IsTerminal;
 
 pub fn run(args: SimulateArgs) -> Result<()> {
     let scenario = args.scenario.resolve()?;
-    let model = crate::inputs::model(&scenario)?;
+    let model = if args.allow_unstable {
+        crate::inputs::model_unchecked(&scenario)?
+    } else {
+        crate::inputs::model(&scenario)?
+    };
     let dir = RunDir::create(&args.out)?;
     dir.write_scenario(&scenario)?;
     let show = !args.output.quiet && std::io::stderr().is_terminal();

@@ -1,0 +1,66 @@
+//! `maglev-plant margins`: flags → a margins plan, checked before anything runs.
+
+use crate::cli::{MarginsArgs, MarginsControllerArg};
+use crate::margins::dimension::Dimension;
+use crate::margins::realtime::Controller;
+use crate::margins::search::Band;
+use crate::margins::{self, MarginsConfig, Plan, DEFAULT_BAND_FRACTION};
+use anyhow::{bail, Result};
+use maglev_shared::contract::RunId;
+
+/// Simulated seconds per run unless --duration says otherwise.
+const DURATION_S: f64 = 10.0;
+const QUICK_DURATION_S: f64 = 3.0;
+
+pub fn run(args: MarginsArgs) -> Result<()> {
+    let mut scenario = args.scenario.resolve()?;
+    if scenario.duration_s.is_none() {
+        scenario.duration_s = Some(if args.quick {
+            QUICK_DURATION_S
+        } else {
+            DURATION_S
+        });
+    }
+    if !(args.tolerance > 0.0 && args.tolerance < 0.5) {
+        bail!("--tolerance {} must be within (0, 0.5)", args.tolerance);
+    }
+    if scenario.command_delay_s != 0.0 {
+        bail!("--command-delay-us: margins vary the delay themselves (dimension delay_s)");
+    }
+    let gap0 = crate::inputs::model_unchecked(&scenario)?.vehicle.gap_z0_m;
+    let band_m = match args.gap_band_mm {
+        Some(mm) => mm * 1e-3,
+        None => DEFAULT_BAND_FRACTION * gap0,
+    };
+    let controller = match (&args.controller_bin, args.controller) {
+        (Some(bin), _) => Controller::Bin(bin.clone()),
+        (None, MarginsControllerArg::Builtin) => Controller::Builtin,
+        (None, MarginsControllerArg::External) => {
+            RunId::new(&args.run_id)?;
+            Controller::External {
+                run_id: args.run_id.clone(),
+            }
+        }
+    };
+    let plan = Plan {
+        scenario,
+        dimensions: args.dimensions.unwrap_or_else(|| Dimension::ALL.to_vec()),
+        band: Band {
+            gap0_m: gap0,
+            band_m,
+        },
+        tolerance: args.tolerance,
+        quick: args.quick,
+        controller,
+        realtime: !args.no_realtime,
+    };
+    margins::run(&MarginsConfig {
+        plan,
+        out: args.out,
+        jobs: args
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get())),
+        progress: !args.quiet,
+        shard: args.shard,
+    })
+}

@@ -1,0 +1,119 @@
+//! Runs of `maglev-plant run` as child processes: the real-time confirmations of a margin (and,
+//! for a controller outside this binary, every probe of the search, in lockstep). Each run is a
+//! real plant and controller over iceoryx2; its directory is kept for inspection.
+
+use super::search::{Band, Probe};
+use crate::process::Child;
+use anyhow::{bail, Context, Result};
+use maglev_shared::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Who answers the plant in the child runs.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Controller {
+    /// `maglev-controller`, spawned by each run (the search runs in this process).
+    Builtin,
+    /// A program of the user's, spawned by each run with `--run-id ID` like `maglev-controller`.
+    Bin(PathBuf),
+    /// A controller the user starts, attaching to run id `run_id` (once per run: in a loop).
+    External { run_id: String },
+}
+
+/// How a run is paced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pace {
+    Realtime,
+    Lockstep,
+}
+
+/// Runs `scenario` as `maglev-plant run` in `dir` and reads what the car did.
+pub fn run(
+    scenario: &Scenario,
+    pace: Pace,
+    controller: &Controller,
+    band: &Band,
+    value: f64,
+    dir: &Path,
+) -> Result<Probe> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let input = dir.join("scenario-in.toml");
+    std::fs::write(&input, scenario.to_toml_string())
+        .with_context(|| format!("cannot write {}", input.display()))?;
+    let out = dir.join("run");
+    let exe = std::env::current_exe().context("cannot find this program's path")?;
+    let mut cmd = std::process::Command::new(exe);
+    cmd.arg("run")
+        .arg("--scenario")
+        .arg(&input)
+        .args([
+            "--on-loss",
+            "hold",
+            "--allow-unstable",
+            "--quiet",
+            "--no-timeseries",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped());
+    if pace == Pace::Lockstep {
+        cmd.args(["--pace", "lockstep"]);
+    }
+    match controller {
+        Controller::Builtin => {}
+        Controller::Bin(b) => {
+            cmd.arg("--controller-bin").arg(b);
+        }
+        Controller::External { run_id } => {
+            cmd.args(["--controller", "external", "--run-id", run_id]);
+            cmd.args(["--connect-timeout-s", "120"]);
+        }
+    }
+    let simulated = scenario.duration_s.unwrap_or(60.0);
+    let limit = Duration::from_secs_f64(3.0 * simulated + 180.0);
+    let o = Child::spawn(&mut cmd, "maglev-plant run")?.wait_with_output(limit)?;
+    if !o.status.success() {
+        bail!(
+            "the run in {} failed ({}): {}",
+            out.display(),
+            o.status,
+            String::from_utf8_lossy(&o.stderr).trim()
+        );
+    }
+    let path = out.join("report.json");
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?,
+    )
+    .with_context(|| format!("{} is not JSON", path.display()))?;
+    let v = &report["vehicle"];
+    let num = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    let (lo, hi) = (num("gap_z_min"), num("gap_z_max"));
+    let contact = v["contact"].as_bool().unwrap_or(true);
+    let survived = band.within(lo, hi, contact) && lo.is_finite();
+    Ok(Probe {
+        value,
+        survived,
+        gap_min_m: lo,
+        gap_max_m: hi,
+        contact,
+        failed_at_s: (!survived).then(|| v["first_contact_s"].as_f64()).flatten(),
+    })
+}
+
+/// One real-time confirmation: the value, the factor of the margin it is, and what happened.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Confirmation {
+    pub factor: f64,
+    pub probe: Probe,
+    /// The run's directory (relative to the margins' output).
+    pub dir: String,
+}
+
+/// The directory of a child run.
+pub fn dir_of(out: &Path, kind: &str, key: &str, tag: &str) -> PathBuf {
+    out.join(kind).join(format!("{key}-{tag}"))
+}
