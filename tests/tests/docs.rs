@@ -130,3 +130,37 @@ fn results_md_is_the_report_the_committed_studies_json_renders_to() {
         );
     }
 }
+
+/// Every `maglev-plant` command in the job specs of docs/cluster, with the schedulers' variables
+/// given sample values, parses with this build's flags.
+#[test]
+fn the_cluster_job_specs_use_flags_that_exist() {
+    use clap::Parser;
+    let dir = root().join("docs/cluster");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+        let text = std::fs::read_to_string(entry.path()).unwrap();
+        for line in text.lines() {
+            let line = line.trim().trim_start_matches("- ");
+            if line.starts_with('#') || !line.starts_with("maglev-plant ") {
+                continue;
+            }
+            let words: Vec<String> = line
+                .replace('"', "")
+                .replace("${SLURM_CPUS_PER_TASK:-2}", "2")
+                .split_whitespace()
+                .map(|w| {
+                    w.replace("$JOB_COMPLETION_INDEX", "0")
+                        .replace("$I", "0")
+                        .replace("$N", "8")
+                        .replace("$WHAT", "studies")
+                })
+                .collect();
+            if let Err(e) = maglev_plant_app::cli::Cli::try_parse_from(&words) {
+                panic!("{}: `{line}` does not parse: {e}", entry.path().display());
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 5, "only {checked} commands found");
+}

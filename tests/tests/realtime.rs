@@ -238,7 +238,16 @@ fn a_real_delay_and_its_emulation_agree_on_the_car() {
     // 600 µs at a 1 ms period: the paper's MG-2 near its delay margin (0.70 ms predicted), so the
     // delay shapes the response. Real: the controller holds every reply back; emulated: the plant
     // delays each in simulated time.
-    let base = ["--spans", "3", "--duration", "3", "--quiet"];
+    // The alignment irregularity on, so that a_l,max is the rail's and not the noise floor of
+    // a lateral loop with nothing to do (0.007 m/s², which the machine's jitter moves by 8 %).
+    let base = [
+        "--spans",
+        "3",
+        "--duration",
+        "3",
+        "--lateral-irregularity",
+        "--quiet",
+    ];
     let real = scratch("delay-real");
     let mut cmd = plant();
     cmd.arg("run")

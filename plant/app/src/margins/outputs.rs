@@ -87,6 +87,70 @@ pub fn json(plan: &Plan, results: &[DimensionResult]) -> Value {
     })
 }
 
+/// The results a margins.json holds (what a reader of the file sees; for the docs' tables).
+pub fn from_json(margins: &Value) -> Result<Vec<DimensionResult>> {
+    let map = margins["margins"]
+        .as_object()
+        .context("margins.json has no object `margins`")?;
+    let mut out = Vec::new();
+    for d in Dimension::ALL {
+        let Some(m) = map.get(d.key()) else {
+            continue;
+        };
+        let search = Search {
+            survived: m["virtual_survived"]
+                .as_f64()
+                .context("no virtual_survived")?,
+            failed: m["virtual_failed"].as_f64(),
+            probes: serde_json::from_value(m["probes"].clone())?,
+        };
+        out.push(DimensionResult {
+            dimension: d,
+            predicted: m["predicted"].as_f64(),
+            search,
+            realtime: serde_json::from_value(m["realtime"].clone())?,
+        });
+    }
+    Ok(out)
+}
+
+/// One table of several margins.json files side by side: a column per file (`label`), a row
+/// per dimension; each cell the virtual margin, with † where the real-time runs disagree.
+pub fn side_by_side(files: &[(&str, &Value)]) -> Result<String> {
+    let results: Vec<Vec<DimensionResult>> = files
+        .iter()
+        .map(|(_, v)| from_json(v))
+        .collect::<Result<_>>()?;
+    let mut head = vec!["dimension"];
+    head.extend(files.iter().map(|(l, _)| *l));
+    let mut t = Table::new(&head);
+    for d in Dimension::ALL {
+        let mut row = vec![d.key().to_string()];
+        for r in &results {
+            row.push(match r.iter().find(|x| x.dimension == d) {
+                None => "–".into(),
+                Some(x) => {
+                    let v = match x.search.threshold() {
+                        Some(m) => d.show(m),
+                        None => format!("> {}", d.show(x.search.survived)),
+                    };
+                    let p = x
+                        .predicted
+                        .map_or(String::new(), |p| format!(" ({})", d.show(p)));
+                    let mark = if x.agrees() == Some(false) {
+                        " †"
+                    } else {
+                        ""
+                    };
+                    format!("{v}{p}{mark}")
+                }
+            });
+        }
+        t.row(row);
+    }
+    Ok(t.render())
+}
+
 fn show(d: Dimension, x: Option<f64>) -> String {
     x.map_or("–".into(), |x| d.show(x))
 }
@@ -191,9 +255,13 @@ pub fn envelope(path: &Path, band: &Band, results: &[DimensionResult]) -> Result
 pub fn write(out: &Path, plan: &Plan, results: &[DimensionResult]) -> Result<Vec<PathBuf>> {
     let json_path = out.join("margins.json");
     let text = serde_json::to_string_pretty(&json(plan, results))? + "\n";
-    std::fs::write(&json_path, text)
+    std::fs::write(&json_path, &text)
         .with_context(|| format!("cannot write {}", json_path.display()))?;
     let svg = out.join("margins.svg");
     envelope(&svg, &plan.band, results)?;
-    Ok(vec![json_path, svg])
+    // The table from the file, as a reader of margins.json would make it.
+    let md = out.join("margins.md");
+    let table = table(&from_json(&serde_json::from_str(&text)?)?);
+    std::fs::write(&md, table).with_context(|| format!("cannot write {}", md.display()))?;
+    Ok(vec![json_path, svg, md])
 }
