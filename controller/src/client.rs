@@ -7,10 +7,11 @@
 use crate::{ControlLaw, LawError};
 use maglev_shared::clock::{monotonic_ns, spin_until_ns};
 use maglev_shared::contract::{
-    Channel, Hello, RunId, Welcome, HANDSHAKE_MAGIC, HELLO, LAYOUT_HASH, READY, SHUTDOWN_SEQ,
+    Channel, Hello, Refusal, RunId, Welcome, ADMITTED, HANDSHAKE_MAGIC, HELLO, LAYOUT_HASH, READY,
+    SHUTDOWN_SEQ,
 };
 use maglev_shared::faults::{ControllerFaults, FaultDirective};
-use maglev_shared::ipc::{self, IpcError, IpcNode, Service};
+use maglev_shared::ipc::{self, IpcError, IpcNode, PeerId, Service};
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
 use maglev_shared::rt;
 use std::time::Duration;
@@ -32,6 +33,9 @@ pub struct ClientConfig {
     pub connect_timeout: Duration,
     /// While no sample comes for this long, check that the plant's node is still there.
     pub silence: Duration,
+    /// The plant's pid, when the plant started this controller: a Welcome from any other
+    /// process is ignored (closes the race for the very first message).
+    pub plant_pid: Option<u32>,
 }
 
 /// How a client's run ended.
@@ -41,8 +45,12 @@ pub enum Outcome {
     Ended,
     /// The plant went away without ending the run.
     PlantGone,
-    /// The plant refused this controller: its layout hash differs.
-    Refused { ours: u64, plant: u64 },
+    /// The plant refused this controller, for `reason` (its layout hash, when that is why).
+    Refused {
+        ours: u64,
+        plant: u64,
+        reason: Option<Refusal>,
+    },
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -81,14 +89,19 @@ pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
         &retry_open::<S, Welcome>(&node, cfg, Channel::Welcome, deadline)?,
         Channel::Welcome,
     )?;
-    let welcome = loop {
+    // The Welcome addressed to this process, from the plant (its node is then the only one
+    // whose setup, samples and directives this controller obeys).
+    let (welcome, plant) = loop {
         ipc::send(&hello_pub, Channel::Hello, Hello::new(HELLO))?;
         let mut answer = None;
         for _ in 0..10 {
             if let Some(w) = ipc::receive(&welcome_sub, Channel::Welcome)? {
-                let w = w.value;
-                if w.magic == HANDSHAKE_MAGIC && w.controller_pid == std::process::id() as u64 {
-                    answer = Some(w);
+                let from_plant = cfg.plant_pid.is_none_or(|p| w.sender_pid == Some(p));
+                if w.value.magic == HANDSHAKE_MAGIC
+                    && w.value.controller_pid == std::process::id() as u64
+                    && from_plant
+                {
+                    answer = Some((w.value, w.sender));
                     break;
                 }
             }
@@ -104,10 +117,11 @@ pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
             });
         }
     };
-    if welcome.accepted == 0 {
+    if welcome.accepted != ADMITTED {
         return Ok(Outcome::Refused {
             ours: LAYOUT_HASH,
             plant: welcome.layout_hash,
+            reason: Refusal::from_code(welcome.accepted),
         });
     }
 
@@ -133,9 +147,14 @@ pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
         },
     };
     ipc::send(&hello_pub, Channel::Hello, Hello::new(READY))?;
+    let mut foreign = Foreign::default();
     let setup: ControllerSetup = loop {
         if let Some(s) = ipc::receive(&setup_sub, Channel::Setup)? {
-            break s.value;
+            if s.sender == plant {
+                break s.value;
+            }
+            foreign.setups += 1;
+            continue;
         }
         if monotonic_ns() > deadline || rt::stop_requested() {
             return Err(ClientError::NoSetup);
@@ -143,12 +162,35 @@ pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
         std::thread::sleep(Duration::from_micros(200));
     };
     let mut law = ControlLaw::new(&setup).map_err(ClientError::Setup)?;
-    Ok(serve(
+    let outcome = serve(
         cfg,
         &ports,
+        &plant,
         &mut law,
         &mut ControllerFaults::default(),
-    )?)
+        &mut foreign,
+    );
+    foreign.say();
+    Ok(outcome?)
+}
+
+/// Messages from nodes other than the plant that welcomed this controller: ignored, counted.
+#[derive(Debug, Default)]
+struct Foreign {
+    setups: u64,
+    samples: u64,
+    directives: u64,
+}
+
+impl Foreign {
+    fn say(&self) {
+        if self.setups + self.samples + self.directives > 0 {
+            eprintln!(
+                "maglev-controller: ignored messages from processes other than the plant: {} setup(s), {} sample(s), {} fault directive(s)",
+                self.setups, self.samples, self.directives
+            );
+        }
+    }
 }
 
 /// Opens a channel, retrying until `deadline` while the plant is still creating it.
@@ -173,13 +215,19 @@ fn retry_open<S: Service, T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     }
 }
 
-/// The fault schedule the plant sent, read from the `control` channel.
+/// The fault schedule the plant sent, read from the `control` channel (from the plant only).
 fn poll_faults<S: Service>(
     faults: &mut ControllerFaults,
     control: &ipc::Sub<S, FaultDirective>,
+    plant: &PeerId,
+    foreign: &mut Foreign,
 ) -> Result<(), IpcError> {
     while let Some(d) = ipc::receive(control, Channel::Control)? {
-        faults.add(d.value);
+        if d.sender == *plant {
+            faults.add(d.value);
+        } else {
+            foreign.directives += 1;
+        }
     }
     Ok(())
 }
@@ -239,20 +287,25 @@ fn wait_from(from_ns: u64, ns: u64) {
 fn serve<S: Service>(
     cfg: &ClientConfig,
     ports: &Ports<S>,
+    plant: &PeerId,
     law: &mut ControlLaw,
     faults: &mut ControllerFaults,
+    foreign: &mut Foreign,
 ) -> Result<Outcome, IpcError> {
     let silence_ns = cfg.silence.as_nanos() as u64;
     let mut cmd = Command::default();
     let mut last_seen = monotonic_ns();
     let mut in_flight = InFlight::default();
-    poll_faults(faults, &ports.control)?;
+    poll_faults(faults, &ports.control, plant, foreign)?;
     while !rt::stop_requested() {
         in_flight.send_due(&ports.command)?;
         match ports.state.receive().map_err(|source| IpcError::Receive {
             channel: Channel::State,
             source,
         })? {
+            Some(sample) if ipc::sender(&sample) != *plant => {
+                foreign.samples += 1;
+            }
             Some(sample) => {
                 let received = monotonic_ns();
                 if sample.seq == SHUTDOWN_SEQ {
@@ -306,7 +359,7 @@ fn serve<S: Service>(
                     if ipc::alive_nodes::<S>(&cfg.run) <= 1 {
                         return Ok(Outcome::PlantGone);
                     }
-                    poll_faults(faults, &ports.control)?;
+                    poll_faults(faults, &ports.control, plant, foreign)?;
                     last_seen = now;
                 }
             }

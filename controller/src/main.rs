@@ -5,7 +5,7 @@
 use anyhow::Result;
 use clap::{Parser, ValueEnum};
 use maglev_controller::client::{self, ClientConfig, Outcome};
-use maglev_shared::contract::RunId;
+use maglev_shared::contract::{Refusal, RunId};
 use maglev_shared::ipc::Ipc;
 use maglev_shared::rt::{self, RtOutcome};
 use std::process::ExitCode;
@@ -52,12 +52,16 @@ struct Cli {
     /// Give up attaching after this long (s).
     #[arg(long, default_value = "10", value_parser = maglev_shared::units::parse_seconds)]
     connect_timeout_s: Duration,
+    /// Obey only the plant with this pid (the plant passes its own when it starts the
+    /// controller); without it, the plant that welcomes this controller first.
+    #[arg(long)]
+    plant_pid: Option<u32>,
     /// Exit if no sample arrives for this long while the plant's node is gone (s).
     #[arg(long, default_value = "1", value_parser = maglev_shared::units::parse_seconds)]
     silence_s: Duration,
 }
 
-/// Exit codes: 0 run ended, 1 error, 3 refused by the plant (layout mismatch).
+/// Exit codes: 0 run ended, 1 error, 3 refused by the plant.
 const EXIT_REFUSED: u8 = 3;
 
 fn main() -> ExitCode {
@@ -94,6 +98,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         },
         connect_timeout: cli.connect_timeout_s,
         silence: cli.silence_s,
+        plant_pid: cli.plant_pid,
     };
     match client::run::<Ipc>(&cfg)? {
         Outcome::Ended => Ok(ExitCode::SUCCESS),
@@ -101,10 +106,17 @@ fn run(cli: Cli) -> Result<ExitCode> {
             eprintln!("maglev-controller: the plant of run {run} is gone; exiting");
             Ok(ExitCode::SUCCESS)
         }
-        Outcome::Refused { ours, plant } => {
-            eprintln!(
-                "maglev-controller: refused by the plant: this controller was built against message layout {ours:016x}, the plant uses {plant:016x}; rebuild both from the same source"
-            );
+        Outcome::Refused {
+            ours,
+            plant,
+            reason,
+        } => {
+            match reason {
+                Some(Refusal::Layout) | None => eprintln!(
+                    "maglev-controller: refused by the plant: this controller was built against message layout {ours:016x}, the plant uses {plant:016x}; rebuild both from the same source"
+                ),
+                Some(r) => eprintln!("maglev-controller: refused by the plant: {}", r.reason()),
+            }
             Ok(ExitCode::from(EXIT_REFUSED))
         }
     }

@@ -6,9 +6,13 @@
 //! 1. the plant creates every service of the run, then starts (or waits for) the controller;
 //! 2. the controller opens `hello` and `welcome` and publishes [`Hello`] (`kind = HELLO`) with
 //!    its [`layout_hash`] until it receives a [`Welcome`];
-//! 3. the plant answers with `Welcome { accepted: 0 }` and stops if the hashes differ, or
-//!    `accepted: 1`; the controller then opens the data services and publishes
-//!    `Hello { kind = READY }`;
+//! 3. the plant answers with `Welcome { accepted: ADMITTED }`, or with a [`Refusal`] code (the
+//!    layout or protocol differs, another controller is admitted, the greeter is not the process
+//!    the plant started, or the Hello's pid is not its sender's); a refused greeter is ignored
+//!    and the run goes on. An admitted controller opens the data services and publishes
+//!    `Hello { kind = READY }` from the same iceoryx2 node: from then on the plant obeys
+//!    commands from that node only, and the controller obeys setups, samples and directives
+//!    from the node that welcomed it only;
 //! 4. the plant publishes the fault directives and then the
 //!    [`ControllerSetup`](crate::messages::ControllerSetup), then one
 //!    [`StateSample`](crate::messages::StateSample) per period, each answered by one
@@ -20,7 +24,7 @@ use crate::params::MAX_MAGNETS;
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped whenever the meaning (not only the layout) of a message changes.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// `b"MAGLEVH1"`, little-endian: identifies handshake messages.
 pub const HANDSHAKE_MAGIC: u64 = u64::from_le_bytes(*b"MAGLEVH1");
@@ -178,6 +182,49 @@ impl Hello {
     }
 }
 
+/// `Welcome::accepted` of an admitted controller.
+pub const ADMITTED: u32 = 1;
+
+/// Why the plant refused a greeting (`Welcome::accepted`; anything but [`ADMITTED`] refuses).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Refusal {
+    /// The layout hash or the protocol version differs.
+    Layout = 0,
+    /// Another controller is admitted and alive.
+    Busy = 2,
+    /// The plant started its controller itself, and this is another process.
+    NotStarted = 3,
+    /// The Hello's pid is not the pid of the process that published it.
+    PidMismatch = 4,
+}
+
+impl Refusal {
+    pub fn code(self) -> u32 {
+        self as u32
+    }
+
+    pub fn from_code(code: u32) -> Option<Self> {
+        [
+            Self::Layout,
+            Self::Busy,
+            Self::NotStarted,
+            Self::PidMismatch,
+        ]
+        .into_iter()
+        .find(|r| r.code() == code)
+    }
+
+    pub fn reason(self) -> &'static str {
+        match self {
+            Self::Layout => "its message layout or protocol differs from the plant's",
+            Self::Busy => "another controller is admitted to this run and alive",
+            Self::NotStarted => "the plant started its own controller and this is another process",
+            Self::PidMismatch => "its Hello claims a pid that is not its own",
+        }
+    }
+}
+
 /// Plant → controller during the handshake. Fixed layout across all versions.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
@@ -187,7 +234,7 @@ pub struct Welcome {
     /// The plant's own layout hash, so a refused controller can say what it should have been.
     pub layout_hash: u64,
     pub protocol: u32,
-    /// 1 if admitted, 0 if refused.
+    /// [`ADMITTED`], or the [`Refusal`] code that says why not.
     pub accepted: u32,
     /// The pid of the controller this answers.
     pub controller_pid: u64,

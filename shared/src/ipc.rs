@@ -22,6 +22,7 @@ use iceoryx2::service::header::payload_header::PayloadHeader;
 use iceoryx2::service::service_name::ServiceNameError;
 use std::fmt::Debug;
 
+pub use iceoryx2::prelude::ZeroCopySend;
 pub use iceoryx2::service::Service;
 /// Between processes: every real run.
 pub type Ipc = iceoryx2::service::ipc::Service;
@@ -143,6 +144,11 @@ pub struct Qos {
     pub max_subscribers: usize,
 }
 
+/// Ports per channel and side: the plant, its controller, a restarted controller before its
+/// dead predecessor is cleaned up, and room for onlookers (a monitor, a test's rogue). The dead
+/// peer's ports are cleaned before a restart, so only live processes can hold them.
+pub const MAX_PORTS: usize = 16;
+
 pub fn qos(channel: Channel) -> Qos {
     let (history, buffer) = match channel {
         // The controller must answer the newest sample only.
@@ -150,8 +156,9 @@ pub fn qos(channel: Channel) -> Qos {
         // Keep a few so that a late reply and the current one can both be seen and told apart.
         Channel::Command => (0, 8),
         Channel::Hello | Channel::Welcome => (0, 8),
-        // The setup is published once per attach; a history of one lets a late opener read it.
-        Channel::Setup => (1, 1),
+        // The setup is published once per attach; a history of one lets a late opener read it,
+        // and a buffer of 8 keeps it from being overwritten by a few foreign ones (ignored).
+        Channel::Setup => (1, 8),
         Channel::Wake => (0, 1),
         // The whole schedule is sent at once, just before the setup.
         Channel::Control => (0, 64),
@@ -159,8 +166,8 @@ pub fn qos(channel: Channel) -> Qos {
     Qos {
         history,
         buffer,
-        max_publishers: 4,
-        max_subscribers: 4,
+        max_publishers: MAX_PORTS,
+        max_subscribers: MAX_PORTS,
     }
 }
 
@@ -230,8 +237,8 @@ pub fn create_wake<S: Service>(
 ) -> Result<EventFactory<S>, IpcError> {
     node.service_builder(&service_name(run, Channel::Wake)?)
         .event()
-        .max_notifiers(2)
-        .max_listeners(4)
+        .max_notifiers(MAX_PORTS)
+        .max_listeners(MAX_PORTS)
         .create()
         .map_err(|source| IpcError::CreateEvent {
             run: run.to_string(),
@@ -292,12 +299,38 @@ pub fn send<S: Service, T: Debug + ZeroCopySend + Copy>(
         .map_err(|source| IpcError::Send { channel, source })
 }
 
-/// A message and the pid of the process whose node published it (iceoryx2's header, which a
+/// Who published a message: the iceoryx2 node it came from. iceoryx2 writes the node's id into
+/// every sample's header, outside the payload, so a publisher cannot choose it through the API;
+/// the plant learns its controller's id from the Hello that admitted it, before any command.
+pub type PeerId = iceoryx2::identifiers::UniqueNodeId;
+
+/// This process's identity on the run: the id its messages carry.
+pub fn peer_id<S: Service>(node: &IpcNode<S>) -> PeerId {
+    *node.id()
+}
+
+/// A message, the node that published it, and that node's pid (from iceoryx2's header, which a
 /// publisher cannot choose), or `None` if that pid cannot be read.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Received<T> {
     pub value: T,
+    pub sender: PeerId,
     pub sender_pid: Option<u32>,
+}
+
+/// How many publishers a channel has now (every process's).
+pub fn publisher_count<S: Service, T: Debug + ZeroCopySend>(f: &PubSubFactory<S, T>) -> usize {
+    use iceoryx2::service::port_factory::PortFactory;
+    f.dynamic_config().number_of_publishers()
+}
+
+/// A sample still in shared memory (read in place).
+pub type Sample<S, T> = iceoryx2::sample::Sample<S, T, ()>;
+
+/// The node that published a sample still in shared memory.
+#[inline]
+pub fn sender<S: Service, T: Debug + ZeroCopySend>(sample: &Sample<S, T>) -> PeerId {
+    sample.header().node_id()
 }
 
 /// Takes the next message waiting, if any (copied out of shared memory), with its sender's pid.
@@ -311,6 +344,7 @@ pub fn receive<S: Service, T: Debug + ZeroCopySend + Copy>(
         .map_err(|source| IpcError::Receive { channel, source })?;
     Ok(sample.map(|m| Received {
         value: *m,
+        sender: m.header().node_id(),
         sender_pid: m
             .header()
             .node_id()
@@ -405,4 +439,92 @@ pub fn remove_leftovers<S: Service>(run: &RunId) {
             }
         }
     }
+}
+
+/// Where iceoryx2 keeps its files besides /dev/shm (its default root).
+const ICEORYX_ROOT: &str = "/tmp/iceoryx2";
+
+/// How old a file must be before a sweep may judge its run dead: a run that is starting now has
+/// files before its node shows as alive.
+const SWEEP_MIN_AGE: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// The run id of an iceoryx2 file name of this project (`mglv_<id>_…`).
+fn run_of_file(name: &str) -> Option<&str> {
+    name.strip_prefix("mglv_")?.split('_').next()
+}
+
+/// Every file and node folder this project's runs have under /dev/shm and /tmp/iceoryx2, with
+/// the run each belongs to (a node folder: the run of the files in it).
+fn project_files() -> Vec<(String, std::path::PathBuf)> {
+    let mut found = Vec::new();
+    let scan = |dir: &std::path::Path, found: &mut Vec<(String, std::path::PathBuf)>| {
+        for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if let Some(run) = run_of_file(&name) {
+                found.push((run.to_string(), e.path()));
+            }
+        }
+    };
+    scan(std::path::Path::new("/dev/shm"), &mut found);
+    let root = std::path::Path::new(ICEORYX_ROOT);
+    scan(&root.join("services"), &mut found);
+    scan(&root.join("nodes"), &mut found);
+    for e in std::fs::read_dir(root.join("nodes"))
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
+        if e.path().is_dir() {
+            let mut inner = Vec::new();
+            scan(&e.path(), &mut inner);
+            if let Some((run, _)) = inner.first() {
+                found.push((run.clone(), e.path()));
+            }
+        }
+    }
+    found
+}
+
+/// Removes what runs of this project left behind when every one of their processes died
+/// (a SIGKILLed plant and its controller): their dead nodes' resources through iceoryx2 first,
+/// then any file of theirs that is left. Runs with a living node, and files younger than
+/// [`SWEEP_MIN_AGE`], are never touched. Returns the runs swept. Slow (milliseconds a run):
+/// at start-up only. (Inter-process only: a process-local service sees no other process.)
+pub fn sweep_dead_runs() -> Vec<String> {
+    let files = project_files();
+    let old_enough = |p: &std::path::Path| {
+        std::fs::symlink_metadata(p)
+            .and_then(|m| m.modified())
+            .is_ok_and(|t| t.elapsed().is_ok_and(|age| age >= SWEEP_MIN_AGE))
+    };
+    let mut runs: Vec<&str> = files.iter().map(|(r, _)| r.as_str()).collect();
+    runs.sort_unstable();
+    runs.dedup();
+    let mut swept = Vec::new();
+    for id in runs {
+        let Ok(run) = RunId::new(id) else { continue };
+        let mine: Vec<&std::path::PathBuf> = files
+            .iter()
+            .filter(|(r, _)| r == id)
+            .map(|(_, p)| p)
+            .collect();
+        if !mine.iter().all(|p| old_enough(p)) {
+            continue;
+        }
+        // A list that cannot be read says nothing: leave the run alone.
+        match node_states::<Ipc>(&run) {
+            Ok((0, _)) => {}
+            _ => continue,
+        }
+        clean_dead_nodes::<Ipc>(&run);
+        for p in mine {
+            if p.is_dir() {
+                let _ = std::fs::remove_dir_all(p);
+            } else {
+                let _ = std::fs::remove_file(p);
+            }
+        }
+        swept.push(id.to_string());
+    }
+    swept
 }

@@ -92,6 +92,17 @@ pub struct LoopReport {
     pub late_discarded: u64,
     /// Commands rejected as invalid (non-finite or out-of-range values, wrong sequence number).
     pub rejected_commands: u64,
+    /// Commands from any node but the admitted controller's: never applied, and never counted
+    /// against the controller (a rogue or careless process on the same run).
+    #[serde(default)]
+    pub foreign_commands: u64,
+    /// The admitted controller's commands for a sample not yet published: discarded.
+    #[serde(default)]
+    pub premature_commands: u64,
+    /// Greetings the plant refused (wrong layout, not the process it started, another
+    /// controller admitted, a pid not its sender's); the run went on.
+    #[serde(default)]
+    pub refused_greetings: u64,
     pub controller_restarts: u64,
     /// Whole periods skipped because the plant fell more than a period behind its schedule.
     pub overruns: u64,
@@ -146,6 +157,9 @@ pub enum Detected {
     RejectedCommands,
     /// A new controller's first command was applied.
     ControllerRestart,
+    /// A restarted controller exited before it could attach (its stderr says why: e.g. every
+    /// port of a channel held by other processes).
+    RestartFailed,
 }
 
 impl Detected {
@@ -160,6 +174,7 @@ impl Detected {
             Self::DroppedReplies => "dropped_replies",
             Self::RejectedCommands => "rejected_commands",
             Self::ControllerRestart => "controller_restart",
+            Self::RestartFailed => "restart_failed",
         }
     }
 }

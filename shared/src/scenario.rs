@@ -149,6 +149,19 @@ impl FromStr for CommandTiming {
 /// The longest emulated command delay accepted (s).
 pub const MAX_COMMAND_DELAY_S: f64 = 10.0;
 
+/// The longest integration step (s), for both models: the largest any verification covers
+/// (docs/MODEL.md §9: the EMS margins' period probes reach 8.7 ms); beyond it nothing checks
+/// the integration, and a 10 s step flies the car to 1.4e8 m.
+pub const MAX_DT_S: f64 = 0.01;
+/// Bounds that no physical scenario comes near, so that a typo is an error, not a day-long run
+/// or an overflow: a day of simulated time, 10 000 gal (about 10 g; the largest recorded ground
+/// motions are under 4 g), 1 000 km/h, 10 000 spans, 200 modes a span each way.
+pub const MAX_DURATION_S: f64 = 86_400.0;
+pub const MAX_PGA_GAL: f64 = 10_000.0;
+pub const MAX_SPEED_KMH: f64 = 1_000.0;
+pub const MAX_SPANS: usize = 10_000;
+pub const MAX_MODES: usize = 200;
+
 fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
@@ -302,22 +315,41 @@ impl Scenario {
         if !(self.speed_kmh.is_finite() && self.speed_kmh > 0.0) {
             return Err(ScenarioError::NotPositive("speed_kmh", self.speed_kmh));
         }
+        let too_large = |name, value, limit| Err(ScenarioError::TooLarge { name, value, limit });
+        if self.speed_kmh > MAX_SPEED_KMH {
+            return too_large("speed_kmh", self.speed_kmh, MAX_SPEED_KMH);
+        }
         if !(self.dt_s.is_finite() && self.dt_s > 0.0) {
             return Err(ScenarioError::NotPositive("dt_s", self.dt_s));
+        }
+        if self.dt_s > MAX_DT_S {
+            return Err(ScenarioError::Step(self.dt_s));
         }
         if let Some(d) = self.duration_s {
             if !(d.is_finite() && d > 0.0) {
                 return Err(ScenarioError::NotPositive("duration_s", d));
             }
+            if d > MAX_DURATION_S {
+                return too_large("duration_s", d, MAX_DURATION_S);
+            }
         }
         if self.spans == 0 {
             return Err(ScenarioError::NotPositive("spans", 0.0));
         }
+        if self.spans > MAX_SPANS {
+            return too_large("spans", self.spans as f64, MAX_SPANS as f64);
+        }
         if self.modes == 0 {
             return Err(ScenarioError::NotPositive("modes", 0.0));
         }
+        if self.modes > MAX_MODES {
+            return too_large("modes", self.modes as f64, MAX_MODES as f64);
+        }
         if !(self.pga_gal.is_finite() && self.pga_gal >= 0.0) {
             return Err(ScenarioError::Pga(self.pga_gal));
+        }
+        if self.pga_gal > MAX_PGA_GAL {
+            return too_large("pga_gal", self.pga_gal, MAX_PGA_GAL);
         }
         if let Some(&j) = self
             .record_spans
@@ -392,6 +424,14 @@ pub enum ScenarioError {
     CommandTiming(String),
     #[error("command_delay_s = {0} must be within 0..={MAX_COMMAND_DELAY_S} s")]
     CommandDelay(f64),
+    #[error("dt_s = {0} s is beyond the longest step of either model, {MAX_DT_S} s (docs/MODEL.md: nothing verifies the integration beyond it)")]
+    Step(f64),
+    #[error("{name} = {value} is beyond its limit of {limit}")]
+    TooLarge {
+        name: &'static str,
+        value: f64,
+        limit: f64,
+    },
 }
 
 #[cfg(test)]

@@ -163,7 +163,9 @@ pub fn processes_with(needle: &str) -> Vec<u32> {
                 continue;
             }
             if let Ok(cmdline) = std::fs::read(format!("/proc/{pid}/cmdline")) {
-                if String::from_utf8_lossy(&cmdline).contains(needle) && process_alive(pid) {
+                // Arguments are NUL-separated: joined with spaces, "--run-id X" matches.
+                let line = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+                if line.contains(needle) && process_alive(pid) {
                     pids.push(pid);
                 }
             }
@@ -183,6 +185,39 @@ pub fn shm_files_of(id: &str) -> Vec<String> {
                 .collect()
         })
         .unwrap_or_default()
+}
+
+/// Every file run `id` still has in /dev/shm and under /tmp/iceoryx2 (node folders included):
+/// none once it has ended, however it ended.
+pub fn leftovers_of(id: &str) -> Vec<String> {
+    fn walk(dir: &Path, prefix: &str, found: &mut Vec<String>) {
+        for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, prefix, found);
+            } else if e.file_name().to_string_lossy().starts_with(prefix) {
+                found.push(p.display().to_string());
+            }
+        }
+    }
+    let mut found = shm_files_of(id);
+    walk(
+        Path::new("/tmp/iceoryx2"),
+        &format!("mglv_{id}_"),
+        &mut found,
+    );
+    found
+}
+
+/// The directory a run writes into while it runs (`.NAME.partial-PID` beside `out`), if any.
+pub fn partial_dir(out: &Path) -> Option<PathBuf> {
+    let name = out.file_name()?.to_string_lossy().into_owned();
+    let stem = format!(".{name}.partial-");
+    std::fs::read_dir(out.parent()?)
+        .ok()?
+        .flatten()
+        .find(|e| e.file_name().to_string_lossy().starts_with(&stem))
+        .map(|e| e.path())
 }
 
 /// A unique run id for a test.

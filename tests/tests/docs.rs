@@ -164,3 +164,66 @@ fn the_cluster_job_specs_use_flags_that_exist() {
     }
     assert!(checked >= 5, "only {checked} commands found");
 }
+
+/// The committed margins runs, in the order the docs show them.
+const MARGINS: [(&str, &str); 4] = [
+    ("paper MG-1", "paper-mg1"),
+    ("paper MG-2", "paper-mg2"),
+    ("EMS MG-1", "ems-mg1"),
+    ("EMS MG-2", "ems-mg2"),
+];
+
+#[test]
+fn the_margins_tables_are_the_committed_margins_json_rendered() {
+    use maglev_plant_app::margins::outputs::{from_json, side_by_side, table};
+    let dir = root().join("docs/results/margins");
+    let jsons: Vec<serde_json::Value> = MARGINS
+        .iter()
+        .map(|(_, d)| {
+            let text = std::fs::read_to_string(dir.join(d).join("margins.json")).unwrap();
+            serde_json::from_str(&text).unwrap()
+        })
+        .collect();
+    let results = std::fs::read_to_string(root().join("docs/RESULTS.md")).unwrap();
+    for ((_, d), json) in MARGINS.iter().zip(&jsons) {
+        let t = table(&from_json(json).unwrap());
+        let md = std::fs::read_to_string(dir.join(d).join("margins.md")).unwrap();
+        assert!(
+            md == t,
+            "docs/results/margins/{d}/margins.md is not its margins.json's table"
+        );
+        let name = format!("margins/{d}/margins.md");
+        assert!(
+            embedded(&results, &name) == t,
+            "docs/RESULTS.md's {name} block should be:\n{t}"
+        );
+        // The paper's margins are against ±15 mm, the EMS's against the default ±10 mm.
+        assert_eq!(json["quick"], false, "{d}");
+    }
+    let labelled: Vec<(&str, &serde_json::Value)> =
+        MARGINS.iter().map(|(l, _)| *l).zip(&jsons).collect();
+    let side = side_by_side(&labelled).unwrap();
+    for doc in ["README.md", "docs/RESULTS.md"] {
+        let text = std::fs::read_to_string(root().join(doc)).unwrap();
+        assert!(
+            embedded(&text, "margins side by side") == side,
+            "{doc}'s side-by-side margins should be:\n{side}"
+        );
+    }
+}
+
+#[test]
+fn the_readme_exit_status_table_is_the_codes_the_plant_exits_with() {
+    use maglev_plant_app::ending::{Ending, ERROR, USAGE};
+    let mut t = String::from("| status | meaning |\n| -----: | ------- |\n");
+    for e in Ending::ALL {
+        t += &format!("| {} | {} |\n", e.code(), e.meaning());
+    }
+    t += &format!("| {ERROR} | an error: bad input, a failed start (the message says which) |\n");
+    t += &format!("| {USAGE} | a command line that cannot be parsed |\n");
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert!(
+        embedded(&readme, "exit status") == t,
+        "README.md's exit status table should be:\n{t}"
+    );
+}

@@ -8,14 +8,25 @@ use std::time::Duration;
 
 const LIMIT: Duration = Duration::from_secs(120);
 
+/// A run whose controller is killed: the car lands, which is what is watched (contact allowed),
+/// and the controller is lost for good, which the exit status says (5).
 fn run_ems(name: &str, args: &[&str]) -> (Value, std::path::PathBuf) {
     let out = scratch(name);
     let mut cmd = plant();
-    cmd.args(["run", "--model", "ems", "--spans", "3", "--quiet", "--out"])
-        .arg(&out)
-        .args(args);
+    cmd.args([
+        "run",
+        "--model",
+        "ems",
+        "--spans",
+        "3",
+        "--quiet",
+        "--allow-contact",
+    ])
+    .arg("--out")
+    .arg(&out)
+    .args(args);
     let o = run_with_watchdog(cmd, LIMIT);
-    assert!(o.status.success(), "{name}: {}", stderr(&o));
+    assert_eq!(o.status.code(), Some(5), "{name}: {}", stderr(&o));
     (read_json(&out.join("report.json")), out)
 }
 

@@ -7,8 +7,17 @@ use std::time::Duration;
 
 const LIMIT: Duration = Duration::from_secs(120);
 
-/// A 2 s run over 3 spans at 1 kHz with the given faults and extra flags.
-fn run_faults(name: &str, faults: &[&str], extra: &[&str]) -> (Value, std::path::PathBuf) {
+/// A 2 s run over 3 spans at 1 kHz with the given faults and extra flags, which must end with
+/// one of the exit statuses `codes` (the verdict: 0 flying, 3 contact, 4 unconverged, 5
+/// controller lost for good). A delay or drop past the paper's margins may make the car touch:
+/// those runs allow contact (they are about the counts), and touching may leave a few steps
+/// unconverged (4).
+fn run_faults(
+    name: &str,
+    faults: &[&str],
+    extra: &[&str],
+    codes: &[i32],
+) -> (Value, std::path::PathBuf) {
     let out = scratch(name);
     let mut cmd = plant();
     cmd.args(["run", "--spans", "3", "--duration", "2", "--quiet", "--out"])
@@ -18,7 +27,8 @@ fn run_faults(name: &str, faults: &[&str], extra: &[&str]) -> (Value, std::path:
         cmd.args(["--fault", f]);
     }
     let o = run_with_watchdog(cmd, LIMIT);
-    assert!(o.status.success(), "{name}: {}", stderr(&o));
+    let code = o.status.code().unwrap_or(-1);
+    assert!(codes.contains(&code), "{name}: exit {code}: {}", stderr(&o));
     let r = read_json(&out.join("report.json"));
     // Nothing lost: every period ran and is in the time history, whatever the controller did.
     assert_eq!(r["loop"]["cycles"], 2000, "{name}");
@@ -39,7 +49,7 @@ fn run_faults(name: &str, faults: &[&str], extra: &[&str]) -> (Value, std::path:
         "{name}: a process of run {id} outlived the plant"
     );
     // No stale iceoryx2 files of the run.
-    let left = shm_files_of(&id);
+    let left = leftovers_of(&id);
     assert!(left.is_empty(), "{name}: stale shared memory {left:?}");
     (r, out)
 }
@@ -56,7 +66,7 @@ fn fault<'a>(r: &'a Value, injected: &str) -> &'a Value {
 #[test]
 fn a_killed_controller_is_detected_within_two_periods_and_the_backup_law_takes_over() {
     let _serial = serial();
-    let (r, out) = run_faults("kill", &["kill@1"], &[]);
+    let (r, out) = run_faults("kill", &["kill@1"], &[], &[5]);
     let f = fault(&r, "kill@1");
     assert_eq!(f["kind"], "controller_lost");
     assert!(f["detection_periods"].as_u64().unwrap() <= 2, "{f}");
@@ -81,7 +91,7 @@ fn a_killed_controller_is_detected_within_two_periods_and_the_backup_law_takes_o
 #[test]
 fn a_restarted_controller_attaches_mid_run_and_takes_control_back() {
     let _serial = serial();
-    let (r, _) = run_faults("restart", &["kill@0.8", "restart@1.2"], &[]);
+    let (r, _) = run_faults("restart", &["kill@0.8", "restart@1.2"], &[], &[0]);
     let kill = fault(&r, "kill@0.8");
     let restart = fault(&r, "restart@1.2");
     assert_eq!(restart["kind"], "controller_restart");
@@ -102,7 +112,7 @@ fn a_restarted_controller_attaches_mid_run_and_takes_control_back() {
 #[test]
 fn a_stalled_controller_is_caught_by_the_deadlines_alone() {
     let _serial = serial();
-    let (r, _) = run_faults("stall", &["stall@1:100ms"], &[]);
+    let (r, _) = run_faults("stall", &["stall@1:100ms"], &[], &[0]);
     let f = fault(&r, "stall@1:100000us");
     assert_eq!(f["kind"], "controller_stalled");
     assert!(f["detection_periods"].as_u64().unwrap() <= 2, "{f}");
@@ -122,7 +132,12 @@ fn a_stalled_controller_is_caught_by_the_deadlines_alone() {
 fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
     let _serial = serial();
     // 1.5 ms at a 1 ms period: every reply in the window misses its deadline.
-    let (r, _) = run_faults("delay", &["delay@1-1.2:1500us"], &[]);
+    let (r, _) = run_faults(
+        "delay",
+        &["delay@1-1.2:1500us"],
+        &["--allow-contact"],
+        &[0, 4],
+    );
     let f = fault(&r, "delay@1-1.2:1500us");
     assert_eq!(f["kind"], "late_replies");
     let l = &r["loop"];
@@ -143,7 +158,8 @@ fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
     let (r, _) = run_faults(
         "delay-period-start",
         &["delay@1-1.2:1500us"],
-        &["--command-timing", "period-start"],
+        &["--command-timing", "period-start", "--allow-contact"],
+        &[0, 4],
     );
     let l = &r["loop"];
     assert_eq!(l["command_timing"], "period-start");
@@ -151,7 +167,7 @@ fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
     assert_eq!(l["late_discarded"], l["late_replies"], "{l}");
     // A delay well inside the deadline is absorbed: no systematic misses in its 200 periods
     // (a loaded machine may still cause a few of its own).
-    let (r, _) = run_faults("small-delay", &["delay@1-1.2:100us-300us"], &[]);
+    let (r, _) = run_faults("small-delay", &["delay@1-1.2:100us-300us"], &[], &[0]);
     let f = fault(&r, "delay@1-1.2:100us-300us");
     assert!(f["events"].as_u64().unwrap() < 100, "{f}");
 }
@@ -159,7 +175,7 @@ fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
 #[test]
 fn dropped_replies_are_misses_of_about_the_asked_probability() {
     let _serial = serial();
-    let (r, _) = run_faults("drop", &["drop@1-1.5:0.5"], &[]);
+    let (r, _) = run_faults("drop", &["drop@1-1.5:0.5"], &["--allow-contact"], &[0, 4]);
     let f = fault(&r, "drop@1-1.5:0.5");
     assert_eq!(f["kind"], "dropped_replies");
     let events = f["events"].as_u64().unwrap();
@@ -172,7 +188,7 @@ fn dropped_replies_are_misses_of_about_the_asked_probability() {
 #[test]
 fn corrupt_commands_are_rejected_and_the_car_is_unharmed() {
     let _serial = serial();
-    let (r, _) = run_faults("corrupt", &["corrupt@1-1.1"], &[]);
+    let (r, _) = run_faults("corrupt", &["corrupt@1-1.1"], &[], &[0]);
     let f = fault(&r, "corrupt@1-1.1");
     assert_eq!(f["kind"], "rejected_commands");
     let rejected = r["loop"]["rejected_commands"].as_u64().unwrap();
@@ -186,7 +202,7 @@ fn corrupt_commands_are_rejected_and_the_car_is_unharmed() {
 #[test]
 fn with_zero_voltage_on_loss_the_car_drops_onto_its_skids() {
     let _serial = serial();
-    let (r, _) = run_faults("zero", &["kill@1"], &["--on-loss", "zero"]);
+    let (r, _) = run_faults("zero", &["kill@1"], &["--on-loss", "zero"], &[3]);
     let f = fault(&r, "kill@1");
     assert_eq!(f["kind"], "controller_lost");
     assert_eq!(f["contact"], true, "{f}");
@@ -206,6 +222,7 @@ fn faults_can_come_from_the_scenario_file() {
         "scenario-faults",
         &["kill@1.5"],
         &["--scenario", file.to_str().unwrap()],
+        &[5],
     );
     assert_eq!(r["faults"].as_array().unwrap().len(), 2);
     let written = std::fs::read_to_string(out.join("scenario.toml")).unwrap();

@@ -110,15 +110,22 @@ fn lockstep_and_simulate(tag: &str, args: &[&str]) -> serde_json::Value {
             "--out",
         ])
         .arg(&out);
-    let o = run_with_watchdog(cmd, LIMIT);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let lockstep = run_with_watchdog(cmd, LIMIT);
     let mut cmd = plant();
     cmd.arg("simulate")
         .args(args)
         .args(["--quiet", "--out"])
         .arg(&sim);
     let o = run_with_watchdog(cmd, LIMIT);
-    assert!(o.status.success(), "{}", stderr(&o));
+    // The same verdict from both: 0, or where the faults make the car touch 3 (or 4, its
+    // iteration unconverged at the rail), never an error.
+    assert!(matches!(o.status.code(), Some(0 | 3 | 4)), "{}", stderr(&o));
+    assert_eq!(
+        lockstep.status.code(),
+        o.status.code(),
+        "{}",
+        stderr(&lockstep)
+    );
     for f in ["timeseries.csv", "summary.json"] {
         let (a, b) = (
             std::fs::read(out.join(f)).unwrap(),
@@ -192,7 +199,7 @@ fn a_controller_built_against_another_layout_is_refused() {
     );
     assert!(!out.join("report.json").exists());
     assert_eq!(
-        shm_files_of(&id),
+        leftovers_of(&id),
         Vec::<String>::new(),
         "a refusal left files"
     );

@@ -32,7 +32,7 @@ fn start_long_run(id: &str, out: &std::path::Path) -> Child {
         .arg(out);
     let child = start(cmd);
     let started = Instant::now();
-    while !out.join("timeseries.csv.partial").exists() {
+    while !partial_dir(out).is_some_and(|d| d.join("timeseries.csv.partial").exists()) {
         assert!(started.elapsed() < LIMIT, "the run never started");
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -89,7 +89,7 @@ fn a_controller_that_never_attaches_times_out_cleanly_and_is_not_orphaned() {
     );
     assert!(!dir.join("out/report.json").exists());
     assert_eq!(
-        shm_files_of(&id),
+        leftovers_of(&id),
         Vec::<String>::new(),
         "a failed start left files"
     );
@@ -119,7 +119,7 @@ fn a_controller_that_exits_at_once_is_reported() {
         "{err}"
     );
     assert_eq!(
-        shm_files_of(&id),
+        leftovers_of(&id),
         Vec::<String>::new(),
         "a failed start left files"
     );
@@ -138,10 +138,11 @@ fn a_run_id_in_use_is_refused_and_ctrl_c_still_writes_the_report() {
     );
     let err = stderr(&o);
     assert!(err.contains("already in use"), "{err}");
-    // Ctrl-C on the first: both processes end, and the report of what ran is written.
+    // Ctrl-C on the first: both processes end, the report of what ran is written, and the
+    // exit status says it was interrupted.
     first.signal(libc::SIGINT);
     let (status, err) = finish(first, LIMIT);
-    assert!(status.success(), "{err}");
+    assert_eq!(status.code(), Some(130), "{err}");
     let r = read_json(&dir.join("first/report.json"));
     assert_eq!(r["ended"], "interrupted");
     assert!(r["loop"]["cycles"].as_u64().unwrap() > 100);

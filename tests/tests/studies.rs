@@ -171,6 +171,8 @@ fn the_committed_results_are_what_the_code_computes() {
             .unwrap()
             .flatten()
             .map(|e| e.file_name().to_string_lossy().into_owned())
+            // `margins` writes there too (checked by docs.rs against its own margins.json).
+            .filter(|n| n != "margins")
             .collect();
         v.sort();
         v

@@ -275,6 +275,12 @@ pub struct OutputArgs {
     /// No progress or status line.
     #[arg(long)]
     pub quiet: bool,
+    /// Replace a run already in --out, whole (without it, such an --out is refused).
+    #[arg(long)]
+    pub overwrite: bool,
+    /// Exit 0 when the car touches (a landing test); without it contact exits 3.
+    #[arg(long)]
+    pub allow_contact: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -393,6 +399,10 @@ pub struct RunArgs {
     /// Do not step the physics: the loop's transport alone, same messages (for benchmarks).
     #[arg(long)]
     pub no_physics: bool,
+    /// Run even if the period, or the time after the deadline, cannot hold the plant's own
+    /// work per period as measured at start-up (refused otherwise, with the figure).
+    #[arg(long)]
+    pub allow_overrun: bool,
     #[command(flatten)]
     pub output: OutputArgs,
 }

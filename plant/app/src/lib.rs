@@ -16,6 +16,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod ending;
 pub mod inputs;
 pub mod margins;
 pub mod output;

@@ -120,6 +120,14 @@ fn bad_input_is_refused_with_a_message_that_names_it() {
     refused(&["--dt", "-0.001"], &out, "dt_s");
     refused(&["--pga-gal", "-1"], &out, "PGA");
     refused(&["--wave-speed", "fast"], &out, "fast");
+    refused(&["--command-timing", "sometimes"], &out, "sometimes");
+    refused(&["--command-delay-us=-5"], &out, "command-delay-us");
+    refused(&["--fault", "kill@1"], &out, "real controller process");
+    refused(
+        &["--fault", "jitter@1-2"],
+        &out,
+        "jitter needs an amplitude",
+    );
     refused(
         &["--ground-motion", "/nonexistent/record.AT2"],
         &out,

@@ -6,14 +6,17 @@ pub mod run;
 pub mod simulate;
 
 use crate::cli::{Cli, Command};
+use crate::ending::Ending;
 use anyhow::Result;
 
-pub fn run(cli: Cli) -> Result<()> {
+/// Runs the command; how it ended is the process's exit status.
+pub fn run(cli: Cli) -> Result<Ending> {
+    let done = |r: Result<()>| r.map(|()| Ending::Ok);
     match cli.command {
         Command::Simulate(args) => simulate::run(*args),
         Command::Run(args) => run::run(*args),
-        Command::Params(args) => params::run(args),
-        Command::Studies(args) => crate::studies::run(&crate::studies::StudyConfig {
+        Command::Params(args) => done(params::run(args)),
+        Command::Studies(args) => done(crate::studies::run(&crate::studies::StudyConfig {
             out: args.out,
             quick: args.quick,
             models: args.model.models(),
@@ -22,11 +25,11 @@ pub fn run(cli: Cli) -> Result<()> {
                 .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get())),
             progress: !args.quiet,
             shard: args.shard,
-        }),
-        Command::Margins(args) => margins::run(*args),
-        Command::Merge(args) => match crate::shard::command_of(&args.dirs)?.as_str() {
+        })),
+        Command::Margins(args) => done(margins::run(*args)),
+        Command::Merge(args) => done(match crate::shard::command_of(&args.dirs)?.as_str() {
             "margins" => crate::margins::merge(&args.dirs, &args.out),
             _ => crate::studies::merge(&args.dirs, &args.out),
-        },
+        }),
     }
 }

@@ -1,6 +1,7 @@
 //! `maglev-plant run`: flags → a [`RunConfig`], the loop, and its outputs.
 
 use crate::cli::{ControllerArg, ControllerWaitArg, OnLossArg, PaceArg, RunArgs, WaitingArg};
+use crate::ending::{self, Ending};
 use crate::output::RunDir;
 use crate::rig::clock::WallClock;
 use crate::rig::supervisor::ControllerSpec;
@@ -12,7 +13,7 @@ use maglev_shared::faults::Fault;
 use maglev_shared::ipc::Ipc;
 use maglev_shared::scenario::{Scenario, VehicleKind};
 
-pub fn run(args: RunArgs) -> Result<()> {
+pub fn run(args: RunArgs) -> Result<Ending> {
     let scenario = scenario(&args)?;
     let run_id = match &args.run_id {
         Some(id) => RunId::new(id)?,
@@ -25,10 +26,19 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     // Everything is checked before anything is written.
     let mut cfg = config(&args, &scenario, &run_id)?;
-    let dir = RunDir::create(&args.out)?;
+    let dir = RunDir::create(&args.out, args.output.overwrite)?;
     dir.write_scenario(&scenario)?;
     cfg.latency_log = Some(dir.path("latency.hlog"));
     maglev_shared::rt::install_stop_handler();
+    // What runs killed with SIGKILL left (their ids never repeat, so nobody else would).
+    let swept = maglev_shared::ipc::sweep_dead_runs();
+    if !swept.is_empty() && !args.output.quiet {
+        eprintln!(
+            "maglev-plant: removed the shared-memory files of {} dead run(s): {}",
+            swept.len(),
+            swept.join(", ")
+        );
+    }
     if !args.output.quiet {
         eprintln!(
             "maglev-plant run {run_id}: {} over {} spans at {} km/h, period {} µs, {} pace",
@@ -52,15 +62,32 @@ pub fn run(args: RunArgs) -> Result<()> {
         dir.finish_timeseries(w)?;
     }
     dir.write_summary(&outcome.summary)?;
-    let plots = crate::output::fault_plots::write(&args.out, &outcome.report.faults)?;
+    let plots = crate::output::fault_plots::write(dir.partial(), &outcome.report.faults)?;
     dir.write_json("report.json", &outcome.report)?;
+    let out = dir.commit()?;
     if !args.output.quiet {
         eprint!("{}", rig::report::table(&outcome.report));
-        for p in plots {
-            eprintln!("  plot: {}", p.display());
+        for p in plots.iter().filter_map(|p| p.file_name()) {
+            eprintln!("  plot: {}", out.join(p).display());
         }
     }
-    Ok(())
+    if let Some(w) = ending::unconverged_warning(&outcome.summary) {
+        eprintln!("maglev-plant: {w}");
+    }
+    let ending = ending::of_crossing(
+        &outcome.summary,
+        outcome.report.ended == "interrupted",
+        ending::controller_lost(&outcome.report.faults),
+        args.output.allow_contact,
+    );
+    if ending != Ending::Ok && !args.output.quiet {
+        eprintln!(
+            "maglev-plant: exit status {}: {}",
+            ending.code(),
+            ending.meaning()
+        );
+    }
+    Ok(ending)
 }
 
 /// The run's scenario: the scenario flags, the period as the step, the faults added.
@@ -118,6 +145,9 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
     if period_ns == 0 {
         bail!("the period must be at least 1 ns");
     }
+    if args.deadline_ns == Some(0) {
+        bail!("--deadline-us must be greater than 0: no controller answers in no time");
+    }
     if let Some(d) = args.deadline_ns.filter(|&d| d > period_ns) {
         bail!(
             "--deadline-us {} is longer than the period ({} µs)",
@@ -167,6 +197,7 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
         },
         hold_ns: args.hold.as_nanos() as u64,
         physics: !args.no_physics,
+        allow_overrun: args.allow_overrun,
     })
 }
 
@@ -185,6 +216,9 @@ fn controller_source(args: &RunArgs, run_id: &RunId) -> ControllerSource {
         },
         "--connect-timeout-s".into(),
         args.connect_timeout_s.as_secs_f64().to_string(),
+        // It obeys this plant only (closes the race for its very first message).
+        "--plant-pid".into(),
+        std::process::id().to_string(),
     ];
     if !args.no_pin {
         a.extend(["--core".into(), args.controller_core.to_string()]);

@@ -2,6 +2,7 @@
 //! fast as the machine allows.
 
 use crate::cli::SimulateArgs;
+use crate::ending::{self, Ending};
 use crate::output::timeseries::CsvRows;
 use crate::output::RunDir;
 use anyhow::{Context, Result};
@@ -9,19 +10,20 @@ use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::observe::Observer;
 use std::io::IsTerminal;
 
-pub fn run(args: SimulateArgs) -> Result<()> {
+pub fn run(args: SimulateArgs) -> Result<Ending> {
     let scenario = args.scenario.resolve()?;
     let model = if args.allow_unstable {
         crate::inputs::model_unchecked(&scenario)?
     } else {
         crate::inputs::model(&scenario)?
     };
-    let dir = RunDir::create(&args.out)?;
+    let duration = model.duration_s;
+    // Everything is checked (the law, the emulated timing's faults) before anything is written.
+    let mut lp = ClosedLoop::new(model)?;
+    let dir = RunDir::create(&args.out, args.output.overwrite)?;
     dir.write_scenario(&scenario)?;
     let show = !args.output.quiet && std::io::stderr().is_terminal();
     let started = std::time::Instant::now();
-    let duration = model.duration_s;
-    let mut lp = ClosedLoop::new(model)?;
     let every = (!args.output.no_timeseries).then_some(args.output.timeseries_every);
     let mut observer = Observer::new(lp.sim(), every);
     let mut csv = match every {
@@ -57,6 +59,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
     }
     let summary = observer.finish(lp.sim());
     dir.write_summary(&summary)?;
+    dir.commit()?;
     let v = &summary.vehicle;
     if !args.output.quiet {
         eprintln!(
@@ -71,5 +74,13 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             args.out.display()
         );
     }
-    Ok(())
+    if let Some(w) = ending::unconverged_warning(&summary) {
+        eprintln!("simulate: {w}");
+    }
+    Ok(ending::of_crossing(
+        &summary,
+        false,
+        false,
+        args.output.allow_contact,
+    ))
 }

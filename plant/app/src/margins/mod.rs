@@ -122,7 +122,8 @@ fn probe(plan: &Plan, base: &Model, d: Dimension, x: f64, out: &Path, n: usize) 
             &plan.band,
             x,
             &realtime::dir_of(out, "virtual", d.key(), &n.to_string()),
-        ),
+        )
+        .map(|r| r.probe),
     }
 }
 
@@ -166,34 +167,58 @@ fn confirm(
     for factor in [SURVIVE_FACTOR, FAIL_FACTOR] {
         let x = factor * margin;
         let s = d.apply(&plan.scenario, x, true);
-        let dir = realtime::dir_of(out, "realtime", d.key(), &format!("x{factor}"));
-        let p = realtime::run(
-            &s,
-            realtime::Pace::Realtime,
-            &plan.controller,
-            &plan.band,
-            x,
-            &dir,
-        )?;
-        if progress {
-            eprintln!(
-                "margins {}: real time at {factor}× = {}: {} (gap {:.2}–{:.2} mm)",
-                d.key(),
-                d.show(x),
-                if p.survived { "survived" } else { "failed" },
-                p.gap_min_m * 1e3,
-                p.gap_max_m * 1e3
-            );
+        let mut discarded = Vec::new();
+        loop {
+            let tag = match discarded.len() {
+                0 => format!("x{factor}"),
+                n => format!("x{factor}-attempt{}", n + 1),
+            };
+            let dir = realtime::dir_of(out, "realtime", d.key(), &tag);
+            let r = realtime::run(
+                &s,
+                realtime::Pace::Realtime,
+                &plan.controller,
+                &plan.band,
+                x,
+                &dir,
+            )?;
+            let p = r.probe;
+            if progress {
+                eprintln!(
+                    "margins {}: real time at {factor}× = {}: {} (gap {:.2}–{:.2} mm{})",
+                    d.key(),
+                    d.show(x),
+                    if p.survived { "survived" } else { "failed" },
+                    p.gap_min_m * 1e3,
+                    p.gap_max_m * 1e3,
+                    if r.overruns > 0 {
+                        format!(", the machine stalled the plant: {} overruns", r.overruns)
+                    } else {
+                        String::new()
+                    }
+                );
+            }
+            let c = Confirmation {
+                factor,
+                probe: p,
+                dir: dir
+                    .strip_prefix(out)
+                    .unwrap_or(&dir)
+                    .to_string_lossy()
+                    .into_owned(),
+                overruns: r.overruns,
+                discarded: Vec::new(),
+            };
+            // A must-survive run that failed while the machine stalled the plant proves
+            // nothing about the controller: run it again (each attempt kept).
+            let disturbed = factor < 1.0 && !c.probe.survived && c.overruns > 0;
+            if disturbed && discarded.len() + 1 < realtime::MAX_ATTEMPTS {
+                discarded.push(c);
+                continue;
+            }
+            runs.push(Confirmation { discarded, ..c });
+            break;
         }
-        runs.push(Confirmation {
-            factor,
-            probe: p,
-            dir: dir
-                .strip_prefix(out)
-                .unwrap_or(&dir)
-                .to_string_lossy()
-                .into_owned(),
-        });
     }
     Ok(runs)
 }

@@ -3,7 +3,7 @@
 
 use super::dimension::Dimension;
 use super::realtime::Confirmation;
-use super::search::{Band, Search};
+use super::search::{Band, Probe, Search};
 use super::Plan;
 use crate::output::markdown::Table;
 use crate::plot::{Chart, Panel, Series};
@@ -169,8 +169,13 @@ pub fn table(results: &[DimensionResult]) -> String {
         let d = r.dimension;
         let real = |f: f64| {
             r.at(f).map_or("–".into(), |c| {
+                // Attempts the machine disturbed (the plant stalled) are counted, not hidden.
+                let retried = match c.discarded.len() {
+                    0 => String::new(),
+                    n => format!(" (attempt {}: {n} stalled by the machine)", n + 1),
+                };
                 format!(
-                    "{} {}",
+                    "{} {}{retried}",
                     d.show(c.probe.value),
                     if c.probe.survived {
                         "survived"
@@ -224,14 +229,19 @@ pub fn envelope(path: &Path, band: &Band, results: &[DimensionResult]) -> Result
     }
     let real: Vec<&Confirmation> = results.iter().flat_map(|r| &r.realtime).collect();
     if !real.is_empty() {
-        let frac = |c: &Confirmation| c.factor;
+        // Points, not a line (a NaN between two points breaks it): one per run.
+        let points = |gap: fn(&Probe) -> f64| -> Vec<(f64, f64)> {
+            real.iter()
+                .flat_map(|c| [(c.factor, mm(gap(&c.probe))), (f64::NAN, f64::NAN)])
+                .collect()
+        };
         low = low.series(Series::with_markers(
             "real-time runs",
-            real.iter().map(|c| (frac(c), mm(c.probe.gap_min_m))),
+            points(|p| p.gap_min_m),
         ));
         high = high.series(Series::with_markers(
             "real-time runs",
-            real.iter().map(|c| (frac(c), mm(c.probe.gap_max_m))),
+            points(|p| p.gap_max_m),
         ));
     }
     let (lo, hi) = (mm(band.gap0_m - band.band_m), mm(band.gap0_m + band.band_m));

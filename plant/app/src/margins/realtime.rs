@@ -3,6 +3,7 @@
 //! real plant and controller over iceoryx2; its directory is kept for inspection.
 
 use super::search::{Band, Probe};
+use crate::ending::Ending;
 use crate::process::Child;
 use anyhow::{bail, Context, Result};
 use maglev_shared::scenario::Scenario;
@@ -29,6 +30,13 @@ pub enum Pace {
     Lockstep,
 }
 
+/// What a child run did: the car's verdict, and how often the machine itself made the plant
+/// fall a whole period behind (`loop.overruns`; 0 in lockstep).
+pub struct Ran {
+    pub probe: Probe,
+    pub overruns: u64,
+}
+
 /// Runs `scenario` as `maglev-plant run` in `dir` and reads what the car did.
 pub fn run(
     scenario: &Scenario,
@@ -37,7 +45,7 @@ pub fn run(
     band: &Band,
     value: f64,
     dir: &Path,
-) -> Result<Probe> {
+) -> Result<Ran> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let input = dir.join("scenario-in.toml");
     std::fs::write(&input, scenario.to_toml_string())
@@ -52,6 +60,9 @@ pub fn run(
             "--on-loss",
             "hold",
             "--allow-unstable",
+            // The car touching is what is measured, not a failure of the run.
+            "--allow-contact",
+            "--overwrite",
             "--quiet",
             "--no-timeseries",
         ])
@@ -75,7 +86,13 @@ pub fn run(
     let simulated = scenario.duration_s.unwrap_or(60.0);
     let limit = Duration::from_secs_f64(3.0 * simulated + 180.0);
     let o = Child::spawn(&mut cmd, "maglev-plant run")?.wait_with_output(limit)?;
-    if !o.status.success() {
+    // Its verdict is data: a lost controller or an unconverged solver still wrote its report
+    // (the car's extremes are what is judged); only an error or an interruption is a failure.
+    let verdict = o.status.code();
+    let data = [Ending::Ok, Ending::ControllerLost, Ending::Unconverged]
+        .iter()
+        .any(|e| verdict == Some(i32::from(e.code())));
+    if !data {
         bail!(
             "the run in {} failed ({}): {}",
             out.display(),
@@ -94,13 +111,16 @@ pub fn run(
     let (lo, hi) = (num("gap_z_min"), num("gap_z_max"));
     let contact = v["contact"].as_bool().unwrap_or(true);
     let survived = band.within(lo, hi, contact) && lo.is_finite();
-    Ok(Probe {
-        value,
-        survived,
-        gap_min_m: lo,
-        gap_max_m: hi,
-        contact,
-        failed_at_s: (!survived).then(|| v["first_contact_s"].as_f64()).flatten(),
+    Ok(Ran {
+        probe: Probe {
+            value,
+            survived,
+            gap_min_m: lo,
+            gap_max_m: hi,
+            contact,
+            failed_at_s: (!survived).then(|| v["first_contact_s"].as_f64()).flatten(),
+        },
+        overruns: report["loop"]["overruns"].as_u64().unwrap_or(0),
     })
 }
 
@@ -111,7 +131,17 @@ pub struct Confirmation {
     pub probe: Probe,
     /// The run's directory (relative to the margins' output).
     pub dir: String,
+    /// Periods the plant fell behind its schedule: the machine's doing, not the controller's.
+    #[serde(default)]
+    pub overruns: u64,
+    /// Earlier attempts at a run that must survive, which failed while the machine stalled the
+    /// plant (overruns): kept, and run again (at most [`MAX_ATTEMPTS`] in all).
+    #[serde(default)]
+    pub discarded: Vec<Confirmation>,
 }
+
+/// Attempts at a must-survive confirmation that the machine disturbed.
+pub const MAX_ATTEMPTS: usize = 3;
 
 /// The directory of a child run.
 pub fn dir_of(out: &Path, kind: &str, key: &str, tag: &str) -> PathBuf {

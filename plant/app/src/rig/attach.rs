@@ -1,10 +1,10 @@
 //! Attaching the first controller: start it (if the plant spawns it), admit it through the
-//! handshake, send it the setup and the fault directives.
+//! handshake ([`ControllerState::admission`]), send it the setup and the fault directives.
 
 use super::config::{ControllerSource, RunConfig};
 use super::controller::ControllerState;
-use super::link::{Handshake, PlantLink};
-use super::supervisor::{ControllerProcess, SupervisorThread};
+use super::link::PlantLink;
+use super::supervisor::SupervisorThread;
 use super::RigError;
 use maglev_shared::clock::monotonic_ns;
 use maglev_shared::faults::FaultDirective;
@@ -22,7 +22,7 @@ pub fn attach<S: Service>(
     setup: &ControllerSetup,
     directives: &[FaultDirective],
 ) -> Result<ControllerState, RigError> {
-    let mut child = match &cfg.controller {
+    let child = match &cfg.controller {
         ControllerSource::Spawn(spec) => Some(supervisor.spawn(spec)?.0),
         ControllerSource::External => {
             eprintln!(
@@ -38,45 +38,31 @@ pub fn attach<S: Service>(
         timeout_s: cfg.connect_timeout.as_secs_f64(),
         detail: detail.to_string(),
     };
-    let mut admitted: Option<u64> = None;
+    let mut ctl = ControllerState::starting(child);
+    // Greetings are admitted or refused by the same rules as mid-run; a refused one does not
+    // end the wait (a bad Hello next to a good controller must not abort the run).
     loop {
-        match link.poll_handshake()? {
-            Some(Handshake::Greeting(g)) if !g.accepted => {
-                // Let a refused controller read its answer and say why before it is stopped.
-                if let Some(c) = child.as_mut() {
-                    let _ = c.wait_or_stop(Duration::from_secs(1), Duration::from_secs(1));
-                }
-                return Err(g.refusal().into());
+        let handshake = link.poll_handshake()?;
+        let idle = handshake.is_none();
+        if ctl
+            .on_handshake(handshake, link, setup, directives)?
+            .is_some()
+        {
+            return Ok(ctl);
+        }
+        if idle {
+            if let Some((pid, status)) = ctl.exited_unattached() {
+                return Err(RigError::ControllerExited { pid, status });
             }
-            Some(Handshake::Greeting(g)) => admitted = Some(g.pid),
-            Some(Handshake::Ready(pid)) if admitted == Some(pid) => break,
-            Some(Handshake::Ready(_)) => {}
-            None => {
-                exited_during_start_up(&mut child)?;
-                if monotonic_ns() > deadline || rt::stop_requested() {
-                    return Err(timeout(if admitted.is_some() {
-                        ": it was admitted but never became ready"
-                    } else {
-                        ""
-                    }));
-                }
-                std::thread::sleep(Duration::from_micros(500));
+            if monotonic_ns() > deadline || rt::stop_requested() {
+                let detail = if ctl.refused > 0 {
+                    format!(": {} greeting(s) refused (see above)", ctl.refused)
+                } else {
+                    String::new()
+                };
+                return Err(timeout(&detail));
             }
+            std::thread::sleep(Duration::from_micros(500));
         }
     }
-    let pid = admitted.expect("ready only after admission");
-    link.send_setup(setup, directives)?;
-    Ok(ControllerState::attached(child, pid as u32))
-}
-
-fn exited_during_start_up(child: &mut Option<ControllerProcess>) -> Result<(), RigError> {
-    if let Some(c) = child.as_mut() {
-        if let Some(status) = c.exited() {
-            return Err(RigError::ControllerExited {
-                pid: c.pid(),
-                status: status.to_string(),
-            });
-        }
-    }
-    Ok(())
 }

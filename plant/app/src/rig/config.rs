@@ -80,4 +80,6 @@ pub struct RunConfig {
     pub hold_ns: u64,
     /// Step the physics (off: the loop's transport alone, for benchmarks).
     pub physics: bool,
+    /// Run even if the period cannot hold the plant's measured work.
+    pub allow_overrun: bool,
 }

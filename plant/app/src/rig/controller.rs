@@ -1,27 +1,42 @@
-//! The controller as the plant sees it: its process (if the plant started it), whether it is
-//! attached, how many periods it has missed, and what a (re)attaching one has said so far.
+//! The controller as the plant sees it: its process (if the plant started it), the node it was
+//! admitted from, whether it is attached, how many periods it has missed, and what a
+//! (re)attaching one has said so far.
+//!
+//! Admission (docs/PROTOCOL.md): a greeting is admitted only if it speaks this plant's layout,
+//! claims its own pid, is the process the plant started (when the plant starts its controller),
+//! and no other controller is admitted and alive. Once admitted, only that node's commands are
+//! obeyed. A refused greeter is told why and ignored; the run goes on.
 
-use super::link::{Handshake, LinkError, PlantLink};
+use super::link::{Greeting, Handshake, LinkError, PlantLink};
 use super::supervisor::ControllerProcess;
-use maglev_shared::contract::RunId;
+use maglev_shared::contract::{Refusal, RunId};
 use maglev_shared::faults::FaultDirective;
-use maglev_shared::ipc::{self, Service};
+use maglev_shared::ipc::{self, PeerId, Service};
 use maglev_shared::messages::ControllerSetup;
 
 pub struct ControllerState {
     pub child: Option<ControllerProcess>,
+    /// The admitted controller's pid and node.
     pub pid: Option<u32>,
+    pub peer: Option<PeerId>,
     /// Admitted and ready; its commands are awaited.
     pub attached: bool,
     /// Its process is gone (killed, crashed).
     pub lost: bool,
-    /// A greeting was admitted; waiting for its "ready".
-    attaching: Option<u64>,
+    /// A greeting was admitted; waiting for its "ready" from the same node.
+    attaching: Option<(u64, PeerId)>,
+    /// A controller attached after the first and has not yet had a command applied: it counts
+    /// as a restart only once one is.
+    fresh: bool,
     pub consecutive_misses: u64,
     /// The fault-plan entry of the restart waiting for its new process.
     pub pending_restart: Option<usize>,
-    /// Controllers that attached after the first.
+    /// Controllers after the first whose commands were applied.
     pub restarts: u64,
+    /// Greetings refused.
+    pub refused: u64,
+    /// The plant's current child has not attached yet.
+    child_unattached: bool,
 }
 
 /// A controller has (re)attached: its pid.
@@ -29,18 +44,28 @@ pub struct ControllerState {
 pub struct Attached(pub u32);
 
 impl ControllerState {
-    /// The first controller, attached by [`super::attach::attach`].
-    pub fn attached(child: Option<ControllerProcess>, pid: u32) -> Self {
+    /// Before the first controller has attached (`child`: the one the plant started, if any).
+    pub fn starting(child: Option<ControllerProcess>) -> Self {
         Self {
-            child,
-            pid: Some(pid),
-            attached: true,
+            pid: None,
+            peer: None,
+            attached: false,
             lost: false,
             attaching: None,
+            fresh: false,
             consecutive_misses: 0,
             pending_restart: None,
             restarts: 0,
+            refused: 0,
+            child_unattached: child.is_some(),
+            child,
         }
+    }
+
+    /// A (re)started process of the plant's, replacing the old one (reaped as it drops).
+    pub fn install_child(&mut self, child: ControllerProcess) {
+        self.child = Some(child);
+        self.child_unattached = true;
     }
 
     /// Whether this period's command is awaited at all.
@@ -48,8 +73,38 @@ impl ControllerState {
         self.attached && !self.lost
     }
 
-    /// Handles what the handshake channel brought mid-run: a (re)starting controller is admitted
-    /// and sent its setup when it says it is ready; a refused one is reported. Never blocks.
+    /// Whether a command from `sender` is the admitted controller's.
+    pub fn is_admitted(&self, sender: &PeerId) -> bool {
+        self.peer.as_ref() == Some(sender)
+    }
+
+    /// Whether the plant is waiting for a controller to (re)attach.
+    pub fn waiting(&self) -> bool {
+        !self.awaited() || self.pending_restart.is_some()
+    }
+
+    /// The verdict on a greeting.
+    pub fn admission(&self, g: &Greeting) -> Result<(), Refusal> {
+        if !g.compatible() {
+            return Err(Refusal::Layout);
+        }
+        if !g.honest() {
+            return Err(Refusal::PidMismatch);
+        }
+        if let Some(c) = &self.child {
+            // The plant's own (re)started process, and no other.
+            if u64::from(c.pid()) != g.pid {
+                return Err(Refusal::NotStarted);
+            }
+        } else if self.awaited() && !self.is_admitted(&g.peer) {
+            return Err(Refusal::Busy);
+        }
+        Ok(())
+    }
+
+    /// Handles what the handshake channel brought: a greeting is answered (admitted or
+    /// refused with its reason, printed); an admitted controller that says it is ready is sent
+    /// its setup and attached. Never blocks.
     pub fn on_handshake<S: Service>(
         &mut self,
         handshake: Option<Handshake>,
@@ -58,23 +113,55 @@ impl ControllerState {
         directives: &[FaultDirective],
     ) -> Result<Option<Attached>, LinkError> {
         match handshake {
-            Some(Handshake::Greeting(g)) if g.accepted => self.attaching = Some(g.pid),
-            Some(Handshake::Greeting(g)) => eprintln!("maglev-plant: {}", g.refusal()),
-            Some(Handshake::Ready(pid)) if self.attaching == Some(pid) => {
+            Some(Handshake::Greeting(g)) => {
+                let verdict = self.admission(&g);
+                link.answer(&g, verdict)?;
+                match verdict {
+                    Ok(()) => self.attaching = Some((g.pid, g.peer)),
+                    Err(why) => {
+                        self.refused += 1;
+                        eprintln!("maglev-plant: {}", g.refused_because(why));
+                    }
+                }
+            }
+            Some(Handshake::Ready { pid, peer }) if self.attaching == Some((pid, peer)) => {
                 link.send_setup(setup, directives)?;
                 self.attaching = None;
                 self.attached = true;
+                self.child_unattached = false;
                 self.lost = false;
+                self.consecutive_misses = 0;
                 let pid = pid as u32;
-                if self.pid != Some(pid) {
-                    self.restarts += 1;
-                }
+                // A new node, after a first one: a restart, once its first command acts.
+                self.fresh = self.peer.is_some_and(|p| p != peer);
                 self.pid = Some(pid);
+                self.peer = Some(peer);
                 return Ok(Some(Attached(pid)));
             }
             _ => {}
         }
         Ok(None)
+    }
+
+    /// The admitted controller's command was applied: a fresh one now counts as a restart.
+    /// Returns whether this was its first.
+    pub fn on_applied(&mut self) -> bool {
+        let first = self.fresh;
+        self.restarts += u64::from(first);
+        self.fresh = false;
+        first
+    }
+
+    /// The plant's own (re)started process has exited before attaching: its exit status.
+    pub fn exited_unattached(&mut self) -> Option<(u32, String)> {
+        if !self.child_unattached {
+            return None;
+        }
+        let c = self.child.as_mut()?;
+        let status = c.exited()?;
+        self.child_unattached = false;
+        self.attaching = None;
+        Some((c.pid(), status.to_string()))
     }
 
     /// After a miss: is the controller's process still there? Cheap for the plant's own child

@@ -19,6 +19,8 @@ pub enum Event {
     Stalled,
     /// A valid command was applied on time.
     Applied,
+    /// A restarted controller's process exited before it attached (e.g. no port was free).
+    RestartFailed,
 }
 
 /// Point faults carried out by the plant's supervisor.
@@ -55,8 +57,10 @@ pub struct FaultPlan {
 fn explains(fault: &Fault, event: Event) -> bool {
     matches!(
         (fault, event),
-        (Fault::Delay { .. }, Event::LateReply | Event::Miss)
-            | (Fault::Drop { .. }, Event::Miss)
+        (
+            Fault::Delay { .. } | Fault::Jitter { .. },
+            Event::LateReply | Event::Miss
+        ) | (Fault::Drop { .. }, Event::Miss)
             | (
                 Fault::Stall { .. },
                 Event::Miss | Event::LateReply | Event::Stalled
@@ -66,7 +70,7 @@ fn explains(fault: &Fault, event: Event) -> bool {
                 Event::Miss | Event::Lost | Event::Stalled
             )
             | (Fault::Corrupt { .. }, Event::Rejected)
-            | (Fault::Restart { .. }, Event::Applied)
+            | (Fault::Restart { .. }, Event::Applied | Event::RestartFailed)
     )
 }
 
@@ -153,7 +157,8 @@ impl FaultPlan {
             }
             // Within a fault's window everything that goes wrong is its doing; a restart
             // only waits for its controller's first command.
-            let relevant = !matches!(e.fault, Fault::Restart { .. }) || event == Event::Applied;
+            let relevant = !matches!(e.fault, Fault::Restart { .. })
+                || matches!(event, Event::Applied | Event::RestartFailed);
             // A restart stays open until its new controller's first command; other faults for
             // their window, and after it until they recover.
             let open = e.recovered_seq.is_none()
@@ -170,9 +175,11 @@ impl FaultPlan {
     /// Records an event of period `seq` (simulated time `t_s`, wall clock `now_ns`).
     pub fn event(&mut self, event: Event, seq: u64, t_s: f64, now_ns: u64) {
         let period_s = self.period_s;
+        let mut spontaneous = false;
         let entry = match self.culprit(seq, event) {
             Some(e) => e,
             None => {
+                spontaneous = true;
                 if event == Event::Applied {
                     if let Some(s) = self.spontaneous.as_mut() {
                         if s.recovered_seq.is_none() {
@@ -214,6 +221,7 @@ impl FaultPlan {
             (_, Event::Lost) => Some(Detected::ControllerLost),
             (_, Event::Stalled) => Some(Detected::ControllerStalled),
             (Fault::Restart { .. }, Event::Applied) => Some(Detected::ControllerRestart),
+            (_, Event::RestartFailed) => Some(Detected::RestartFailed),
             (Fault::Delay { .. }, Event::LateReply | Event::Miss) => Some(Detected::LateReplies),
             (Fault::Drop { .. }, Event::Miss) => Some(Detected::DroppedReplies),
             (_, Event::Rejected) => Some(Detected::RejectedCommands),
@@ -240,6 +248,9 @@ impl FaultPlan {
                     entry.record.recovered_at_s = Some(t_s);
                 }
             }
+            // Trouble a fault's kind cannot cause (a machine's miss inside a corrupt window) is
+            // not credited to it: it is counted in the loop's totals only.
+            (_, Some(_)) if !spontaneous && !explains(&entry.fault, event) => {}
             (_, Some(kind)) => {
                 entry.record.events += 1;
                 // A stall or loss outranks the misses that led to it.
@@ -360,6 +371,17 @@ mod tests {
     }
 
     #[test]
+    fn trouble_a_fault_cannot_cause_is_not_credited_to_it() {
+        // A machine's miss inside a corrupt window: not the corruption's doing.
+        let mut p = plan(&["corrupt@1-2"]);
+        p.event(Event::Miss, 1000, 1.0, 0);
+        p.event(Event::Rejected, 1001, 1.001, 0);
+        let r = &p.records()[0];
+        assert_eq!((r.kind, r.events), (Detected::RejectedCommands, 1));
+        assert_eq!(r.detected_at_s, Some(1.001));
+    }
+
+    #[test]
     fn window_faults_are_attributed_and_recover_after_their_window() {
         let mut p = plan(&["corrupt@1-2"]);
         p.event(Event::Applied, 999, 0.999, 0);
@@ -375,14 +397,15 @@ mod tests {
 
     #[test]
     fn overlapping_windows_give_each_event_to_the_fault_that_explains_it() {
-        // The soak's pair: late replies are the delay's, dropped replies the drop's.
+        // The soak's pair: late replies are the delay's, dropped replies the drop's, and a
+        // rejection is neither's doing (counted in the loop's totals only).
         let mut p = plan(&["delay@1-2:50us-800us", "drop@1-2:0.01"]);
         p.event(Event::LateReply, 1100, 1.1, 0);
         p.event(Event::Miss, 1200, 1.2, 0);
         p.event(Event::Rejected, 1300, 1.3, 0);
         let r = p.records();
         assert_eq!((r[0].kind, r[0].events), (Detected::LateReplies, 1));
-        assert_eq!((r[1].kind, r[1].events), (Detected::DroppedReplies, 2));
+        assert_eq!((r[1].kind, r[1].events), (Detected::DroppedReplies, 1));
     }
 
     #[test]

@@ -3,52 +3,67 @@
 
 use maglev_shared::clock::monotonic_ns;
 use maglev_shared::contract::{
-    Channel, Hello, RunId, Welcome, HANDSHAKE_MAGIC, HELLO, LAYOUT_HASH, PROTOCOL_VERSION, READY,
-    SHUTDOWN_SEQ,
+    Channel, Hello, Refusal, RunId, Welcome, ADMITTED, HANDSHAKE_MAGIC, HELLO, LAYOUT_HASH,
+    PROTOCOL_VERSION, READY, SHUTDOWN_SEQ,
 };
 use maglev_shared::faults::FaultDirective;
-use maglev_shared::ipc::{self, IpcError, IpcNode, Received, Service};
+use maglev_shared::ipc::{self, IpcError, IpcNode, PeerId, Received, Service};
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
 
 #[derive(Debug, thiserror::Error)]
 pub enum LinkError {
     #[error(transparent)]
     Ipc(#[from] IpcError),
-    #[error("refused a controller (pid {pid}) built against message layout {theirs:016x} (protocol {protocol}); this plant uses layout {LAYOUT_HASH:016x} (protocol {PROTOCOL_VERSION}): rebuild both from the same source")]
-    LayoutMismatch {
-        pid: u64,
-        theirs: u64,
-        protocol: u32,
-    },
 }
 
-/// A controller's greeting, and whether it was admitted.
+/// A controller's greeting, as the plant received it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Greeting {
+    /// The pid the Hello claims.
     pub pid: u64,
-    pub accepted: bool,
+    /// The pid of the node that published it (iceoryx2's header).
+    pub sender_pid: Option<u32>,
+    /// The node that published it: the only node whose commands are obeyed once admitted.
+    pub peer: PeerId,
     pub layout_hash: u64,
     pub protocol: u32,
+}
+
+impl Greeting {
+    /// Whether it speaks this plant's layout and protocol.
+    pub fn compatible(&self) -> bool {
+        self.layout_hash == LAYOUT_HASH && self.protocol == PROTOCOL_VERSION
+    }
+
+    /// Whether the pid it claims is its sender's.
+    pub fn honest(&self) -> bool {
+        self.sender_pid.map(u64::from) == Some(self.pid)
+    }
+
+    /// What the terminal says about a refusal.
+    pub fn refused_because(&self, why: Refusal) -> String {
+        let detail = match why {
+            Refusal::Layout => format!(
+                " (its layout {:016x}, protocol {}; this plant's {LAYOUT_HASH:016x}, protocol {PROTOCOL_VERSION}: rebuild both from the same source)",
+                self.layout_hash, self.protocol
+            ),
+            _ => String::new(),
+        };
+        format!(
+            "refused a controller (pid {}): {}{detail}; the run goes on",
+            self.pid,
+            why.reason()
+        )
+    }
 }
 
 /// What the handshake channel brought.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Handshake {
-    /// A controller asks to be admitted (and has been answered).
+    /// A controller asks to be admitted (not yet answered: see [`PlantLink::answer`]).
     Greeting(Greeting),
-    /// An admitted controller's data ports exist.
-    Ready(u64),
-}
-
-impl Greeting {
-    /// The error that explains a refusal.
-    pub fn refusal(&self) -> LinkError {
-        LinkError::LayoutMismatch {
-            pid: self.pid,
-            theirs: self.layout_hash,
-            protocol: self.protocol,
-        }
-    }
+    /// A controller says its data ports exist.
+    Ready { pid: u64, peer: PeerId },
 }
 
 /// The run's service factories: held so the services live as long as the link.
@@ -107,37 +122,50 @@ impl<S: Service> PlantLink<S> {
         })
     }
 
-    /// Polls the handshake channel, answering greetings: admitted if the layout and protocol
-    /// match, told it is refused (with this plant's layout hash) if not. Returns the first
-    /// greeting or "ready" found.
+    /// The next greeting or "ready" on the handshake channel, if any (malformed ones skipped).
     pub fn poll_handshake(&self) -> Result<Option<Handshake>, LinkError> {
-        while let Some(Received { value: h, .. }) = ipc::receive(&self.hello, Channel::Hello)? {
+        while let Some(r) = ipc::receive(&self.hello, Channel::Hello)? {
+            let h = r.value;
             if h.magic != HANDSHAKE_MAGIC {
                 continue;
             }
-            if h.kind == READY {
-                return Ok(Some(Handshake::Ready(h.pid)));
+            match h.kind {
+                READY => {
+                    return Ok(Some(Handshake::Ready {
+                        pid: h.pid,
+                        peer: r.sender,
+                    }))
+                }
+                HELLO => {
+                    return Ok(Some(Handshake::Greeting(Greeting {
+                        pid: h.pid,
+                        sender_pid: r.sender_pid,
+                        peer: r.sender,
+                        layout_hash: h.layout_hash,
+                        protocol: h.protocol,
+                    })))
+                }
+                _ => continue,
             }
-            if h.kind != HELLO {
-                continue;
-            }
-            let accepted = h.layout_hash == LAYOUT_HASH && h.protocol == PROTOCOL_VERSION;
-            let answer = Welcome {
-                magic: HANDSHAKE_MAGIC,
-                layout_hash: LAYOUT_HASH,
-                protocol: PROTOCOL_VERSION,
-                accepted: u32::from(accepted),
-                controller_pid: h.pid,
-            };
-            ipc::send(&self.welcome, Channel::Welcome, answer)?;
-            return Ok(Some(Handshake::Greeting(Greeting {
-                pid: h.pid,
-                accepted,
-                layout_hash: h.layout_hash,
-                protocol: h.protocol,
-            })));
         }
         Ok(None)
+    }
+
+    /// Answers a greeting: admitted, or refused with the reason's code.
+    pub fn answer(
+        &self,
+        greeting: &Greeting,
+        verdict: Result<(), Refusal>,
+    ) -> Result<(), LinkError> {
+        let answer = Welcome {
+            magic: HANDSHAKE_MAGIC,
+            layout_hash: LAYOUT_HASH,
+            protocol: PROTOCOL_VERSION,
+            accepted: verdict.map_or_else(Refusal::code, |()| ADMITTED),
+            controller_pid: greeting.pid,
+        };
+        ipc::send(&self.welcome, Channel::Welcome, answer)?;
+        Ok(())
     }
 
     /// Sends an admitted controller its setup and the fault directives it must carry out.
@@ -175,8 +203,8 @@ impl<S: Service> PlantLink<S> {
         Ok(sent)
     }
 
-    /// Takes the next command waiting, if any (copied out of shared memory), with the pid of
-    /// the process that sent it.
+    /// Takes the next command waiting, if any (copied out of shared memory), with the node
+    /// that sent it.
     #[inline]
     pub fn next_command(&self) -> Result<Option<Received<Command>>, LinkError> {
         Ok(ipc::receive(&self.command, Channel::Command)?)

@@ -31,6 +31,19 @@ pub use config::{ControllerSource, OnLoss, Pace, RunConfig};
 
 use std::time::Duration;
 
+fn overrun_message(period_us: f64, deadline_us: Option<f64>, budget_us: f64) -> String {
+    let asked = match deadline_us {
+        Some(d) => format!(
+            "a period of {period_us:.1} µs with the deadline at {d:.1} µs leaves {:.1} µs",
+            period_us - d
+        ),
+        None => format!("a period of {period_us:.1} µs"),
+    };
+    format!(
+        "{asked} for the plant's own work, measured at start-up at {budget_us:.1} µs a period (twice the step's p99, plus the observation and the publish): every period would overrun. Use a longer --period-us, an earlier --deadline-us, fewer --spans or --modes, or --allow-overrun to run it anyway"
+    )
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
     #[error(transparent)]
@@ -47,6 +60,12 @@ pub enum RigError {
     ControllerExited { pid: u32, status: String },
     #[error("the controller stopped answering (no command for {0:?} in lockstep)")]
     ControllerLost(Duration),
+    #[error("{}", overrun_message(*period_us, *deadline_us, *budget_us))]
+    Overrun {
+        period_us: f64,
+        deadline_us: Option<f64>,
+        budget_us: f64,
+    },
     #[error("a real-time run needs a controlled vehicle (mg1 or mg2)")]
     Uncontrolled,
     #[error("control law")]

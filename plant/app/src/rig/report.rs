@@ -41,6 +41,10 @@ pub fn table(r: &RunReport) -> String {
         l.overruns
     );
     s += &format!(
+        "  foreign commands {} (ignored), premature {}, refused greetings {}, restarts {}\n",
+        l.foreign_commands, l.premature_commands, l.refused_greetings, l.controller_restarts
+    );
+    s += &format!(
         "  {:<22} {:>9} {:>9} {:>9} {:>9} {:>10} {:>9}\n",
         "latency (µs)", "p50", "p90", "p99", "p99.9", "max", "mean"
     );

@@ -104,6 +104,22 @@ fn prepare(model: &Model, cfg: &RunConfig) -> Result<Prepared, RigError> {
     } else {
         NO_PHYSICS_BUDGET_NS
     };
+    // In real time the period must hold the plant's own work after the deadline; lockstep
+    // has no schedule to keep.
+    if cfg.pace == Pace::Realtime && !cfg.allow_overrun {
+        let after_deadline = cfg
+            .deadline_ns
+            .map_or(cfg.period_ns, |d| cfg.period_ns.saturating_sub(d));
+        if cfg.period_ns < step_budget_ns
+            || cfg.deadline_ns.is_some() && after_deadline < step_budget_ns
+        {
+            return Err(RigError::Overrun {
+                period_us: cfg.period_ns as f64 / 1e3,
+                deadline_us: cfg.deadline_ns.map(|d| d as f64 / 1e3),
+                budget_us: step_budget_ns as f64 / 1e3,
+            });
+        }
+    }
     let deadline_ns = cfg.deadline_ns.unwrap_or_else(|| {
         cfg.period_ns
             .saturating_sub(step_budget_ns)
@@ -136,6 +152,15 @@ enum Reply {
     /// Nothing for this period by the deadline, but a late reply to an earlier one that will
     /// act (`arrival`, `next-period`): a slow controller, not a lost one.
     LateOnly,
+}
+
+/// What a period's commands have brought so far.
+#[derive(Default)]
+struct Pending {
+    /// This period's answer and when it arrived.
+    answer: Option<(Command, Due)>,
+    /// A late reply that will act arrived.
+    late_acts: bool,
 }
 
 /// Everything the loop owns while it runs.
@@ -335,6 +360,9 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         let t_s = self.sim.time_s();
         self.inject_faults(seq);
         self.collect_restart();
+        if self.ctl.waiting() {
+            self.restart_failed(seq, t_s);
+        }
         let handshake = self.link.poll_handshake()?;
         if let Some(Attached(pid)) =
             self.ctl
@@ -354,6 +382,10 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             self.lp.deadline_misses += 1;
             Reply::Missed
         } else {
+            // What came in since the last period, before this sample exists: late replies
+            // (which act as they arrived), and no answer to it yet: one would be premature.
+            let mut pending = Pending::default();
+            self.take_commands(seq, t_s, period_start, None, &mut pending)?;
             let sent = self.link.publish_state(&mut self.sample, self.cfg.notify)?;
             let reply_deadline = match self.cfg.pace {
                 Pace::Realtime => period_start + self.deadline_ns,
@@ -361,7 +393,15 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             };
             let late_wakeup = self.cfg.pace == Pace::Realtime && sent >= reply_deadline;
             self.lp.late_wakeups += u64::from(late_wakeup);
-            self.await_reply(seq, t_s, period_start, sent, reply_deadline, late_wakeup)?
+            self.await_reply(
+                seq,
+                t_s,
+                period_start,
+                sent,
+                reply_deadline,
+                late_wakeup,
+                pending,
+            )?
         };
         let reply = self.arrive(reply, fate, seq, t_s);
         let ruling = self.account(reply, seq, t_s);
@@ -409,7 +449,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                                 c.signal(libc::SIGKILL);
                             }
                         }
-                        self.supervisor.request_spawn(spec);
+                        self.supervisor.request_respawn(spec, &self.link.run);
                         self.ctl.pending_restart = Some(i);
                     }
                 }
@@ -427,14 +467,91 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                     self.plan.set_injected_ns(i, started_ns);
                 }
                 // The old process (already killed) is reaped as it is dropped.
-                self.ctl.child = Some(c);
+                self.ctl.install_child(c);
             }
             Some(Err(e)) => eprintln!("maglev-plant: restart failed: {e}"),
             None => {}
         }
     }
 
+    /// A restarted controller that exited before attaching: reported as what it is.
+    fn restart_failed(&mut self, seq: u64, t_s: f64) {
+        if let Some((pid, status)) = self.ctl.exited_unattached() {
+            eprintln!(
+                "maglev-plant: the restarted controller (pid {pid}) exited before it attached ({status}); its messages above say why"
+            );
+            self.plan
+                .event(Event::RestartFailed, seq, t_s, self.clock.now_ns());
+        }
+    }
+
+    /// Takes every command waiting. Only the admitted controller's are considered (others are
+    /// counted as foreign and touch nothing); `sent` is when this period's sample was
+    /// published, `None` before it is (when an answer to it can only be premature).
+    fn take_commands(
+        &mut self,
+        seq: u64,
+        t_s: f64,
+        period_start: u64,
+        sent: Option<u64>,
+        pending: &mut Pending,
+    ) -> Result<(), RigError> {
+        let period_ns = self.cfg.period_ns as f64;
+        while let Some(received) = self.link.next_command()? {
+            if !self.ctl.is_admitted(&received.sender) {
+                self.lp.foreign_commands += 1;
+                self.status.foreign_commands = self.lp.foreign_commands;
+                continue;
+            }
+            let c = received.value;
+            let now = self.clock.now_ns();
+            // Where in the schedule it arrived (a reply read late is dated when read).
+            let arrived = Due::after(seq, now.saturating_sub(period_start) as f64 / period_ns);
+            let verdict = classify(
+                &c,
+                seq,
+                pending.answer.is_some(),
+                self.magnets,
+                self.supply_limit_v,
+            );
+            match (verdict, sent) {
+                (Verdict::Answer, Some(sent)) => {
+                    // Accepted by its deadline, so within its period (if the plant itself
+                    // woke late, at the period's end).
+                    let within = Due {
+                        period: seq,
+                        fraction: if arrived.period == seq {
+                            arrived.fraction
+                        } else {
+                            LAST_INSTANT
+                        },
+                    };
+                    pending.answer = Some((c, within));
+                    self.record_latency(&c, sent, now);
+                }
+                (Verdict::Late, _) => {
+                    self.lp.late_replies += 1;
+                    self.plan.event(Event::LateReply, seq, t_s, now);
+                    self.arrivals.arrive(arrived, &c);
+                    pending.late_acts |= self.arrivals.timing() != CommandTiming::PeriodStart;
+                }
+                (Verdict::Invalid, _) => {
+                    self.lp.rejected_commands += 1;
+                    self.plan.event(Event::Rejected, seq, t_s, now);
+                }
+                (Verdict::Answer, None) => self.lp.premature_commands += 1,
+                (Verdict::Unexpected, _) if c.answers_seq > seq => self.lp.premature_commands += 1,
+                (Verdict::Unexpected, _) => {
+                    self.lp.rejected_commands += 1;
+                    self.plan.event(Event::Rejected, seq, t_s, now);
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Takes every command that arrives until this period is answered or its deadline passes.
+    #[allow(clippy::too_many_arguments)] // the period's instants, each from its own stage
     fn await_reply(
         &mut self,
         seq: u64,
@@ -443,45 +560,12 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         sent: u64,
         reply_deadline: u64,
         late_wakeup: bool,
+        mut pending: Pending,
     ) -> Result<Reply, RigError> {
         let awaiting = self.ctl.awaited();
-        let mut answer = None;
-        let mut late_acts = false;
-        let period_ns = self.cfg.period_ns as f64;
         loop {
-            while let Some(received) = self.link.next_command()? {
-                let c = received.value;
-                let now = self.clock.now_ns();
-                // Where in the schedule it arrived (a reply read late is dated when read).
-                let arrived = Due::after(seq, now.saturating_sub(period_start) as f64 / period_ns);
-                match classify(&c, seq, answer.is_some(), self.magnets, self.supply_limit_v) {
-                    Verdict::Answer => {
-                        // Accepted by its deadline, so within its period (if the plant itself
-                        // woke late, at the period's end).
-                        let within = Due {
-                            period: seq,
-                            fraction: if arrived.period == seq {
-                                arrived.fraction
-                            } else {
-                                LAST_INSTANT
-                            },
-                        };
-                        answer = Some((c, within));
-                        self.record_latency(&c, sent, now);
-                    }
-                    Verdict::Late => {
-                        self.lp.late_replies += 1;
-                        self.plan.event(Event::LateReply, seq, t_s, now);
-                        self.arrivals.arrive(arrived, &c);
-                        late_acts |= self.arrivals.timing() != CommandTiming::PeriodStart;
-                    }
-                    Verdict::Invalid | Verdict::Unexpected => {
-                        self.lp.rejected_commands += 1;
-                        self.plan.event(Event::Rejected, seq, t_s, now);
-                    }
-                }
-            }
-            if answer.is_some() || !awaiting {
+            self.take_commands(seq, t_s, period_start, Some(sent), &mut pending)?;
+            if pending.answer.is_some() || !awaiting {
                 break;
             }
             if self.clock.now_ns() >= reply_deadline {
@@ -494,9 +578,9 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             }
             std::hint::spin_loop();
         }
-        Ok(match answer {
+        Ok(match pending.answer {
             Some((c, arrived)) => Reply::Answered(c, arrived),
-            None if late_acts => Reply::LateOnly,
+            None if pending.late_acts => Reply::LateOnly,
             None => Reply::Missed,
         })
     }
@@ -524,6 +608,9 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         let answered = matches!(reply, Reply::Answered(..) | Reply::LateOnly);
         if answered {
             self.ctl.consecutive_misses = 0;
+            if matches!(reply, Reply::Answered(..)) {
+                self.ctl.on_applied();
+            }
             self.plan.event(Event::Applied, seq, t_s, now);
         } else {
             self.ctl.consecutive_misses += 1;
@@ -628,6 +715,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         lp.late_applied = arrivals.late_applied;
         lp.late_discarded = arrivals.late_discarded;
         lp.controller_restarts = ctl.restarts;
+        lp.refused_greetings = ctl.refused;
         let totals = latency.finish(clock.now_ns(), status)?;
         lp.round_trip_ns = totals.percentiles(Metric::RoundTrip);
         lp.plant_to_controller_ns = totals.percentiles(Metric::PlantToController);
@@ -706,6 +794,7 @@ mod tests {
             on_loss: OnLoss::HoldThenBackup,
             hold_ns: 20_000_000,
             physics: true,
+            allow_overrun: false,
         }
     }
 
@@ -727,6 +816,7 @@ mod tests {
             wait: client::Wait::Spin,
             connect_timeout: Duration::from_secs(10),
             silence: Duration::from_secs(1),
+            plant_pid: None,
         };
         let controller = std::thread::spawn(move || client::run::<Local>(&client_cfg));
         let cfg = config(pace);

@@ -13,6 +13,7 @@ pub struct Status {
     pub cycles: u64,
     pub misses: u64,
     pub late_replies: u64,
+    pub foreign_commands: u64,
     pub gap_min_m: f64,
 }
 
@@ -33,7 +34,7 @@ fn rss_kb_of(statm: &str) -> Option<u64> {
 pub fn status_line(h: &Histograms, s: &Status) -> String {
     let rt = h.percentiles(Metric::RoundTrip);
     format!(
-        "t = {:7.2} s  cycles {:>8}  round trip p50 {:>6.1} p99 {:>7.1} max {:>8.1} µs  misses {:>5}  late {:>4}  gap_min {:6.2} mm",
+        "t = {:7.2} s  cycles {:>8}  round trip p50 {:>6.1} p99 {:>7.1} max {:>8.1} µs  misses {:>5}  late {:>4}  foreign {:>4}  gap_min {:6.2} mm",
         s.t_sim_s,
         s.cycles,
         rt.p50 as f64 / 1e3,
@@ -41,6 +42,7 @@ pub fn status_line(h: &Histograms, s: &Status) -> String {
         rt.max as f64 / 1e3,
         s.misses,
         s.late_replies,
+        s.foreign_commands,
         s.gap_min_m * 1e3
     )
 }

@@ -53,6 +53,9 @@ pub fn spawn_controller(spec: &ControllerSpec) -> Result<ControllerProcess, Supe
 
 enum Request {
     Spawn(ControllerSpec),
+    /// Start a controller in place of a killed one: its dead node's ports are freed first, so
+    /// the new one finds a slot on every channel.
+    Respawn(ControllerSpec, maglev_shared::contract::RunId),
     /// Remove what dead nodes of the run left behind (milliseconds of work).
     Clean(maglev_shared::contract::RunId),
 }
@@ -74,6 +77,8 @@ impl SupervisorThread {
     pub fn start<S: maglev_shared::ipc::Service>() -> std::io::Result<Self> {
         let clean: fn(&maglev_shared::contract::RunId) -> usize =
             maglev_shared::ipc::clean_dead_nodes::<S>;
+        let dead: fn(&maglev_shared::contract::RunId) -> usize =
+            maglev_shared::ipc::dead_nodes::<S>;
         let (requests, incoming) = std::sync::mpsc::channel::<Request>();
         let (reply, replies) = std::sync::mpsc::channel::<Spawned>();
         let handle = std::thread::Builder::new()
@@ -82,6 +87,14 @@ impl SupervisorThread {
                 for r in incoming {
                     match r {
                         Request::Spawn(spec) => {
+                            let spawned = spawn_controller(&spec)
+                                .map(|c| (c, maglev_shared::clock::monotonic_ns()));
+                            if reply.send(spawned).is_err() {
+                                break;
+                            }
+                        }
+                        Request::Respawn(spec, run) => {
+                            free_dead_ports(&run, dead, clean);
                             let spawned = spawn_controller(&spec)
                                 .map(|c| (c, maglev_shared::clock::monotonic_ns()));
                             if reply.send(spawned).is_err() {
@@ -114,6 +127,14 @@ impl SupervisorThread {
         let _ = self.requests.send(Request::Spawn(spec.clone()));
     }
 
+    /// Asks for a controller to be started in place of a killed one (its ports freed first);
+    /// collect it with [`Self::poll_spawned`].
+    pub fn request_respawn(&self, spec: &ControllerSpec, run: &maglev_shared::contract::RunId) {
+        let _ = self
+            .requests
+            .send(Request::Respawn(spec.clone(), run.clone()));
+    }
+
     pub fn poll_spawned(&self) -> Option<Spawned> {
         self.replies.try_recv().ok()
     }
@@ -121,6 +142,22 @@ impl SupervisorThread {
     pub fn request_cleanup(&self, run: &maglev_shared::contract::RunId) {
         let _ = self.requests.send(Request::Clean(run.clone()));
     }
+}
+
+/// How long a killed controller may take to be seen dead before its replacement starts anyway.
+const DEATH_WAIT: std::time::Duration = std::time::Duration::from_millis(200);
+
+/// Waits (briefly) until a killed peer's node shows as dead, then removes what it held.
+fn free_dead_ports(
+    run: &maglev_shared::contract::RunId,
+    dead: fn(&maglev_shared::contract::RunId) -> usize,
+    clean: fn(&maglev_shared::contract::RunId) -> usize,
+) {
+    let until = std::time::Instant::now() + DEATH_WAIT;
+    while dead(run) == 0 && std::time::Instant::now() < until {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    clean(run);
 }
 
 impl Drop for SupervisorThread {
