@@ -85,15 +85,27 @@ pub fn parse_duration_ns(s: &str) -> Result<u64, String> {
     } else {
         return Err(format!("duration '{s}' needs a unit (us, ms or s)"));
     };
+    let limit_ns = crate::units::MAX_DURATION.as_nanos() as f64;
     match num.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v >= 0.0 => Ok((v * scale).round() as u64),
+        Ok(v) if v.is_finite() && v >= 0.0 && v * scale <= limit_ns => {
+            Ok((v * scale).round() as u64)
+        }
+        Ok(v) if v.is_finite() && v >= 0.0 => Err(format!(
+            "'{s}' is longer than the limit of {} s",
+            crate::units::MAX_DURATION.as_secs()
+        )),
         _ => Err(format!("'{s}' is not a duration")),
     }
 }
 
 fn time(spec: &str, s: &str) -> Result<f64, FaultParseError> {
+    let limit = crate::units::MAX_DURATION.as_secs_f64();
     match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) if v.is_finite() && (0.0..=limit).contains(&v) => Ok(v),
+        Ok(v) if v.is_finite() && v > limit => Err(err(
+            spec,
+            format!("{s} s is later than the longest run, {limit} s"),
+        )),
         _ => Err(err(spec, format!("'{s}' is not a time in seconds"))),
     }
 }
@@ -480,6 +492,9 @@ mod tests {
             ("drop@1-2:1.5", "not in [0, 1]"),
             ("kill@-1", "not a time"),
             ("delay@1-2:3ms-1ms", "reversed"),
+            ("stall@1:1e30s", "longer than the limit"),
+            ("stall@1e30:1s", "later than the longest run"),
+            ("delay@1-1e300:1ms", "later than the longest run"),
         ] {
             let e = text.parse::<Fault>().unwrap_err().to_string();
             assert!(e.contains(needle), "{text}: {e}");

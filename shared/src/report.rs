@@ -219,8 +219,14 @@ pub struct RunReport {
     pub vehicle: VehicleSummary,
     pub faults: Vec<FaultRecord>,
     pub processes: ProcessReport,
-    /// How the run ended: `completed`, `interrupted` (Ctrl-C), `controller_lost`, ….
+    /// How the run ended: `completed` or `interrupted` (SIGINT/SIGTERM).
     pub ended: String,
+    /// The verdict, as the exit status says it (README, "Exit status"): `flying`, `contact`,
+    /// `unconverged`, `controller_lost` or `interrupted`, and that status.
+    #[serde(default)]
+    pub verdict: String,
+    #[serde(default)]
+    pub exit_status: u8,
     pub duration_s: f64,
     pub memory: MemoryReport,
 }

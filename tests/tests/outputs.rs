@@ -148,6 +148,10 @@ fn the_exit_status_is_the_verdict() {
     // A controller killed for good: the backup law flies the car, but the controller is lost.
     let (c, err) = code("lost", "1", &["--fault", "kill@0.3"]);
     assert_eq!(c, Some(5), "{err}");
+    // The report says it too.
+    let r = read_json(&base.join("lost/report.json"));
+    assert_eq!(r["verdict"], "controller_lost");
+    assert_eq!(r["exit_status"], 5);
     // Killed and restarted: recovered, a clean 0.
     let (c, err) = code(
         "restarted",
@@ -159,6 +163,10 @@ fn the_exit_status_is_the_verdict() {
     let landing = ["--fault", "kill@0.3", "--on-loss", "zero"];
     let (c, err) = code("landed", "1", &landing);
     assert_eq!(c, Some(3), "{err}");
+    assert_eq!(
+        read_json(&base.join("landed/report.json"))["verdict"],
+        "contact"
+    );
     // ...unless a landing is what the test is for.
     let (c, err) = code(
         "landing-test",
@@ -168,8 +176,9 @@ fn the_exit_status_is_the_verdict() {
     assert_eq!(c, Some(5), "{err}");
     // Ctrl-C: 130, with the results of what ran.
     let out = base.join("interrupted");
+    let id = run_id("verdict-int");
     let mut cmd = plant();
-    cmd.args(["run", "--spans", "2", "--quiet", "--out"])
+    cmd.args(["run", "--spans", "2", "--quiet", "--run-id", &id, "--out"])
         .arg(&out);
     let child = start(cmd);
     let started = Instant::now();
@@ -181,7 +190,11 @@ fn the_exit_status_is_the_verdict() {
     child.signal(libc::SIGINT);
     let (status, err) = finish(child, LIMIT);
     assert_eq!(status.code(), Some(130), "{err}");
-    assert_eq!(read_json(&out.join("report.json"))["ended"], "interrupted");
+    let r = read_json(&out.join("report.json"));
+    assert_eq!(r["ended"], "interrupted");
+    assert_eq!(r["verdict"], "interrupted");
+    // Interrupted, it leaves nothing behind either.
+    assert_eq!(leftovers_of(&id), Vec::<String>::new(), "interrupted");
     // Offline: twice the EMS car's mass put on at once; the magnets cannot hold it, it lands
     // (3), and its iteration at the skids does not converge in 2 % of steps (4, once contact
     // is allowed).

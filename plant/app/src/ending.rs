@@ -47,6 +47,17 @@ impl Ending {
         Self::Interrupted,
     ];
 
+    /// The name in `report.json → verdict`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ok => "flying",
+            Self::Contact => "contact",
+            Self::Unconverged => "unconverged",
+            Self::ControllerLost => "controller_lost",
+            Self::Interrupted => "interrupted",
+        }
+    }
+
     pub fn meaning(self) -> &'static str {
         match self {
             Self::Ok => "completed, the car flying",

@@ -63,10 +63,19 @@ pub fn run(args: RunArgs) -> Result<Ending> {
     }
     dir.write_summary(&outcome.summary)?;
     let plots = crate::output::fault_plots::write(dir.partial(), &outcome.report.faults)?;
-    dir.write_json("report.json", &outcome.report)?;
+    let ending = ending::of_crossing(
+        &outcome.summary,
+        outcome.report.ended == "interrupted",
+        ending::controller_lost(&outcome.report.faults),
+        args.output.allow_contact,
+    );
+    let mut report = outcome.report;
+    report.verdict = ending.name().into();
+    report.exit_status = ending.code();
+    dir.write_json("report.json", &report)?;
     let out = dir.commit()?;
     if !args.output.quiet {
-        eprint!("{}", rig::report::table(&outcome.report));
+        eprint!("{}", rig::report::table(&report));
         for p in plots.iter().filter_map(|p| p.file_name()) {
             eprintln!("  plot: {}", out.join(p).display());
         }
@@ -74,12 +83,6 @@ pub fn run(args: RunArgs) -> Result<Ending> {
     if let Some(w) = ending::unconverged_warning(&outcome.summary) {
         eprintln!("maglev-plant: {w}");
     }
-    let ending = ending::of_crossing(
-        &outcome.summary,
-        outcome.report.ended == "interrupted",
-        ending::controller_lost(&outcome.report.faults),
-        args.output.allow_contact,
-    );
     if ending != Ending::Ok && !args.output.quiet {
         eprintln!(
             "maglev-plant: exit status {}: {}",

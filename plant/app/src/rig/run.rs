@@ -744,6 +744,9 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 plant_rt: prepared.rt.clone(),
             },
             ended: ended.into(),
+            // Judged by the command, which knows what is allowed.
+            verdict: String::new(),
+            exit_status: 0,
             duration_s: sim.time_s(),
             memory: monitor.memory(),
         };
