@@ -18,9 +18,6 @@
 //!    [`StateSample`](crate::messages::StateSample) per period, each answered by one
 //!    [`Command`](crate::messages::Command).
 
-use crate::faults::FaultDirective;
-use crate::messages::{CarSample, Command, ControllerSetup, MagnetSample, StateSample};
-use crate::params::MAX_MAGNETS;
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped whenever the meaning (not only the layout) of a message changes.
@@ -45,106 +42,11 @@ const fn fnv1a(words: &[u64]) -> u64 {
     h
 }
 
-macro_rules! layout_words {
-    ($($t:ty { $($f:ident),* }),* $(,)?) => {
-        [PROTOCOL_VERSION as u64, MAX_MAGNETS as u64,
-         $(core::mem::size_of::<$t>() as u64, core::mem::align_of::<$t>() as u64,
-           $(core::mem::offset_of!($t, $f) as u64,)*)*]
-    };
-}
-
 /// A hash of every message's layout — size, alignment and the offset of every field, nested
-/// structs included — with the capacity and the protocol version. Both processes compute it at
-/// compile time; they talk only if they agree. (Names do not enter: a renamed field keeps its
-/// place; a reordered, added or removed one changes the hash.)
-pub const LAYOUT_HASH: u64 = fnv1a(&layout_words!(
-    Hello {
-        magic,
-        layout_hash,
-        protocol,
-        kind,
-        pid
-    },
-    Welcome {
-        magic,
-        layout_hash,
-        protocol,
-        accepted,
-        controller_pid
-    },
-    MagnetSample {
-        gap_z_m,
-        gap_z_rate_m_per_s,
-        current_a,
-        offset_y_m,
-        offset_y_rate_m_per_s
-    },
-    CarSample {
-        lateral_m,
-        lateral_rate_m_per_s,
-        yaw_rad,
-        yaw_rate_rad_per_s,
-        vertical_m,
-        vertical_rate_m_per_s,
-        pitch_rad,
-        pitch_rate_rad_per_s
-    },
-    StateSample {
-        seq,
-        t_sim_s,
-        sent_ns,
-        magnets,
-        _reserved,
-        car,
-        magnet
-    },
-    Command {
-        answers_seq,
-        received_ns,
-        sent_ns,
-        magnets,
-        _reserved,
-        lateral_force_n,
-        yaw_moment_nm,
-        voltage_v
-    },
-    ControllerSetup {
-        period_s,
-        magnets,
-        levitation_law,
-        lateral_reference,
-        _reserved,
-        supply_limit_v,
-        voltage0_v,
-        gamma_z0,
-        gap_z0_m,
-        kp,
-        ki,
-        k_gap_v_per_m,
-        k_gap_rate_v_s_per_m,
-        k_flux_v_m_per_a,
-        k_integral_v_per_m_s,
-        lateral_static_n,
-        lateral_gain_n_per_m,
-        lateral_rate_gain_n_s_per_m,
-        yaw_scale_m,
-        yaw_gain,
-        yaw_rate_gain,
-        gap_y0_m,
-        offset_m
-    },
-    FaultDirective {
-        id,
-        kind,
-        from_seq,
-        until_seq,
-        stall_ns,
-        delay_min_ns,
-        delay_max_ns,
-        probability,
-        seed
-    },
-));
+/// structs included — with the capacity and the protocol version ([`crate::layout`] lists
+/// them). Both processes compute it at compile time; they talk only if they agree. (Names do not
+/// enter: a renamed field keeps its place; a reordered, added or removed one changes the hash.)
+pub const LAYOUT_HASH: u64 = fnv1a(crate::layout::LAYOUT_WORDS);
 
 pub const fn layout_hash() -> u64 {
     LAYOUT_HASH
@@ -260,6 +162,35 @@ pub enum Channel {
 }
 
 impl Channel {
+    /// Every channel, in the order of a run's life.
+    pub const ALL: [Self; 7] = [
+        Self::Hello,
+        Self::Welcome,
+        Self::Control,
+        Self::Setup,
+        Self::State,
+        Self::Wake,
+        Self::Command,
+    ];
+
+    /// Who publishes on it.
+    pub fn from_plant(self) -> bool {
+        !matches!(self, Self::Hello | Self::Command)
+    }
+
+    /// The payload type (`None` for the event).
+    pub fn payload(self) -> Option<&'static str> {
+        match self {
+            Self::Hello => Some("Hello"),
+            Self::Welcome => Some("Welcome"),
+            Self::Setup => Some("ControllerSetup"),
+            Self::State => Some("StateSample"),
+            Self::Command => Some("Command"),
+            Self::Wake => None,
+            Self::Control => Some("FaultDirective"),
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Self::Hello => "hello",

@@ -21,6 +21,7 @@ pub mod faults;
 pub mod hlog;
 pub mod ipc;
 pub mod latency;
+pub mod layout;
 pub mod messages;
 pub mod params;
 pub mod report;

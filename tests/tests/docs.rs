@@ -227,3 +227,29 @@ fn the_readme_exit_status_table_is_the_codes_the_plant_exits_with() {
         "README.md's exit status table should be:\n{t}"
     );
 }
+
+#[test]
+fn protocol_md_states_the_contract_the_code_has() {
+    use maglev_plant_app::commands::contract::markdown;
+    use maglev_shared::contract::{RunId, LAYOUT_HASH, PROTOCOL_VERSION};
+    use maglev_shared::layout::contract;
+    let doc = std::fs::read_to_string(root().join("docs/PROTOCOL.md")).unwrap();
+    let expected = markdown(&contract(&RunId::new("RUN-ID").unwrap()));
+    assert!(
+        embedded(&doc, "contract") == expected,
+        "docs/PROTOCOL.md's contract block should be (maglev-plant contract):\n{expected}"
+    );
+    assert!(doc.contains(&format!("protocol version {PROTOCOL_VERSION}")));
+    // One hash, in backticks, and it is the code's.
+    let hashes: Vec<&str> = doc
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .filter(|t| t.len() == 16 && t.chars().all(|c| c.is_ascii_hexdigit()))
+        .collect();
+    assert_eq!(
+        hashes,
+        vec![format!("{LAYOUT_HASH:016x}")],
+        "the hashes PROTOCOL.md states"
+    );
+}

@@ -41,6 +41,20 @@ pub enum Command {
     /// Join the shard files of `studies --shard I/N` (or `margins --shard I/N`) runs into the
     /// files one unsharded run writes.
     Merge(MergeArgs),
+    /// The plant ↔ controller contract as this plant sees it: protocol version, layout hash,
+    /// the services of a run with their QoS, and every message's layout with field offsets —
+    /// for generating or checking a client in any language (docs/PROTOCOL.md embeds it).
+    Contract(ContractArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ContractArgs {
+    /// JSON instead of Markdown.
+    #[arg(long)]
+    pub json: bool,
+    /// The run id whose service names to show.
+    #[arg(long, value_name = "ID", default_value = "RUN-ID")]
+    pub run_id: String,
 }
 
 /// The settings of a run. Each flag overrides the same key of `--scenario FILE`.

@@ -163,3 +163,37 @@ fn params_prints_the_derived_parameters() {
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stdout).contains("Psi0"));
 }
+
+#[test]
+fn contract_json_gives_what_a_client_is_generated_from() {
+    let o = run(&["contract", "--json", "--run-id", "lab1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        c["layout_hash"],
+        format!("{:016x}", maglev_shared::contract::LAYOUT_HASH)
+    );
+    assert_eq!(
+        c["protocol_version"],
+        maglev_shared::contract::PROTOCOL_VERSION
+    );
+    assert_eq!(c["iceoryx2_prefix"], "mglv_lab1_");
+    let services = c["services"].as_array().unwrap();
+    let command = services.iter().find(|s| s["channel"] == "command").unwrap();
+    assert_eq!(command["service"], "maglev/lab1/command");
+    assert_eq!(command["subscriber_buffer"], 8);
+    let layouts = c["layouts"].as_array().unwrap();
+    let sample = layouts.iter().find(|l| l["name"] == "StateSample").unwrap();
+    assert_eq!(sample["type_name"], "maglev::StateSample");
+    let car = sample["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["name"] == "car")
+        .unwrap();
+    assert_eq!(
+        (car["offset"].as_u64(), car["type"].as_str()),
+        (Some(32), Some("CarSample"))
+    );
+    assert_eq!(layouts.len(), 8, "Hello, Welcome, MagnetSample, CarSample, StateSample, Command, ControllerSetup, FaultDirective");
+}

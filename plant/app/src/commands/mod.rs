@@ -1,5 +1,6 @@
 //! The commands of `maglev-plant`, one module each.
 
+pub mod contract;
 pub mod margins;
 pub mod params;
 pub mod run;
@@ -27,6 +28,7 @@ pub fn run(cli: Cli) -> Result<Ending> {
             shard: args.shard,
         })),
         Command::Margins(args) => done(margins::run(*args)),
+        Command::Contract(args) => done(contract::run(&args)),
         Command::Merge(args) => done(match crate::shard::command_of(&args.dirs)?.as_str() {
             "margins" => crate::margins::merge(&args.dirs, &args.out),
             _ => crate::studies::merge(&args.dirs, &args.out),

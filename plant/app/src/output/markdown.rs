@@ -6,7 +6,8 @@
 pub struct Table {
     head: Vec<String>,
     rows: Vec<Vec<String>>,
-    left: usize,
+    /// Which columns are left-aligned.
+    left: Vec<bool>,
 }
 
 impl Table {
@@ -14,13 +15,19 @@ impl Table {
         Self {
             head: head.iter().map(|s| s.to_string()).collect(),
             rows: Vec::new(),
-            left: 1,
+            left: (0..head.len()).map(|i| i == 0).collect(),
         }
     }
 
     /// Left-aligns the first `n` columns (text rather than numbers).
     pub fn left(mut self, n: usize) -> Self {
-        self.left = n;
+        self.left = (0..self.head.len()).map(|i| i < n).collect();
+        self
+    }
+
+    /// Left-aligns exactly these columns.
+    pub fn left_columns(mut self, columns: &[usize]) -> Self {
+        self.left = (0..self.head.len()).map(|i| columns.contains(&i)).collect();
         self
     }
 
@@ -41,7 +48,7 @@ impl Table {
             for (i, width) in w.iter().enumerate() {
                 let c = cells.get(i).map(String::as_str).unwrap_or("");
                 let pad = width - c.chars().count();
-                if i < self.left {
+                if self.left[i] {
                     s += &format!(" {c}{} |", " ".repeat(pad));
                 } else {
                     s += &format!(" {}{c} |", " ".repeat(pad));
@@ -52,7 +59,7 @@ impl Table {
         let mut s = line(&self.head);
         s += "|";
         for (i, width) in w.iter().enumerate() {
-            s += &if i < self.left {
+            s += &if self.left[i] {
                 format!(" {} |", "-".repeat(*width))
             } else {
                 format!(" {}: |", "-".repeat(width.saturating_sub(1).max(1)))
