@@ -40,6 +40,10 @@ fn levitated_car_over_rigid_guideway_stays_at_nominal_gap() {
 
 #[test]
 fn both_cars_cross_80_spans_at_40_to_100_kmh_without_contact() {
+    let mut table = String::from(
+        "| vehicle | v (km/h) | a_v,max (m/s²) | a_l,max (m/s²) | h_z range (mm) | iterations mean / max |\n\
+         | --- | --- | --- | --- | --- | --- |\n",
+    );
     for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
         for speed in [40.0, 60.0, 80.0, 100.0] {
             let s = Scenario {
@@ -64,8 +68,9 @@ fn both_cars_cross_80_spans_at_40_to_100_kmh_without_contact() {
                 "{vehicle:?} {speed}: {v:?}"
             );
             assert!(summary.spans["1"].uz_mid_max > 1e-4);
-            eprintln!(
-                "{vehicle:?} {speed} km/h: a_v {:.4} a_l {:.4} gap {:.2}–{:.2} mm, iter mean {:.2} max {}",
+            table += &format!(
+                "| {} | {speed:.0} | {:.4} | {:.4} | {:.2}–{:.2} | {:.2} / {} |\n",
+                vehicle.name().to_uppercase().replace("MG", "MG-"),
                 v.a_v_max,
                 v.a_l_max,
                 v.gap_z_min * 1e3,
@@ -75,6 +80,16 @@ fn both_cars_cross_80_spans_at_40_to_100_kmh_without_contact() {
             );
         }
     }
+    // docs/MODEL.md §4.4 quotes this table: it is what the code computes, never typed in.
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/MODEL.md"))
+        .expect("docs/MODEL.md");
+    let begin = "<!-- BEGIN crossings -->\n";
+    let start = doc.find(begin).expect("a BEGIN crossings marker") + begin.len();
+    let end = start + doc[start..].find("<!-- END crossings -->").expect("an END marker");
+    assert!(
+        doc[start..end] == table,
+        "docs/MODEL.md §4.4's crossings should be:\n{table}"
+    );
 }
 
 #[test]

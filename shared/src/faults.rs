@@ -364,6 +364,8 @@ pub struct Misbehaviour {
     pub drop: bool,
     /// Send NaN (even samples) or 1e6 V (odd samples) instead of the voltages.
     pub corrupt: bool,
+    /// Which directives acted on this sample: bit `id` (ids are the faults' indices, < 64).
+    pub acted_by: u64,
 }
 
 /// The faults a controller carries out, by sample number.
@@ -398,18 +400,31 @@ impl ControllerFaults {
     pub fn for_sample(&mut self, seq: u64) -> Misbehaviour {
         let mut m = Misbehaviour::default();
         for d in self.directives.iter().filter(|d| d.covers(seq)) {
-            match d.kind {
+            let acted = match d.kind {
                 DIRECTIVE_STALL if !self.stalled.contains(&d.id) => {
                     self.stalled.push(d.id);
                     m.stall_ns = m.stall_ns.max(d.stall_ns);
+                    d.stall_ns > 0
                 }
                 DIRECTIVE_DELAY => {
                     let span = d.delay_max_ns - d.delay_min_ns;
-                    m.delay_ns += d.delay_min_ns + (d.draw(seq) * span as f64) as u64;
+                    let delay = d.delay_min_ns + (d.draw(seq) * span as f64) as u64;
+                    m.delay_ns += delay;
+                    delay > 0
                 }
-                DIRECTIVE_DROP => m.drop |= d.draw(seq) < d.probability,
-                DIRECTIVE_CORRUPT => m.corrupt = true,
-                _ => {}
+                DIRECTIVE_DROP => {
+                    let dropped = d.draw(seq) < d.probability;
+                    m.drop |= dropped;
+                    dropped
+                }
+                DIRECTIVE_CORRUPT => {
+                    m.corrupt = true;
+                    true
+                }
+                _ => false,
+            };
+            if acted && d.id < 64 {
+                m.acted_by |= 1 << d.id;
             }
         }
         m

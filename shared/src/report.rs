@@ -202,8 +202,18 @@ pub struct FaultRecord {
     /// Periods from injection to detection.
     pub detection_periods: Option<u64>,
     pub recovered_at_s: Option<f64>,
-    /// Misses, late replies or rejections attributed to this fault.
+    /// Misses, late replies or rejections attributed to this fault; for a fault the plant
+    /// carried out on its side of the link (`--fault-side plant`), the replies it held back,
+    /// dropped or altered.
     pub events: u64,
+    /// Whether the fault acted at all: the plant carried it out (held back, dropped or altered
+    /// a reply, stopped or killed the controller), or — carried out by the controller — its
+    /// effect was seen. A fault that did not act is never credited with ordinary misses.
+    #[serde(default)]
+    pub acted: bool,
+    /// Who carried it out: `plant` or `controller` (none for trouble nobody injected).
+    #[serde(default)]
+    pub side: Option<String>,
     /// Car extremes from injection until a second after recovery (or the end of the run).
     pub min_gap_z: f64,
     pub max_a_l: f64,

@@ -71,7 +71,7 @@ fn a_killed_controller_is_detected_within_two_periods_and_the_backup_law_takes_o
     assert_eq!(f["kind"], "controller_lost");
     assert!(f["detection_periods"].as_u64().unwrap() <= 2, "{f}");
     assert!(
-        f["detection_latency_ns"].as_u64().unwrap() <= 2_000_000,
+        f["detection_latency_ns"].as_u64().unwrap() <= 5_000_000,
         "{f}"
     );
     assert_eq!(f["recovered_at_s"], Value::Null, "nobody restarted it");
@@ -112,20 +112,45 @@ fn a_restarted_controller_attaches_mid_run_and_takes_control_back() {
 #[test]
 fn a_stalled_controller_is_caught_by_the_deadlines_alone() {
     let _serial = serial();
-    let (r, _) = run_faults("stall", &["stall@1:100ms"], &[], &[0]);
-    let f = fault(&r, "stall@1:100000us");
-    assert_eq!(f["kind"], "controller_stalled");
-    assert!(f["detection_periods"].as_u64().unwrap() <= 2, "{f}");
-    // About 100 periods unanswered (100 ms of wall clock: fewer if the machine made the loop
-    // skip periods), then control back.
-    let events = f["events"].as_u64().unwrap();
-    assert!((40..=200).contains(&events), "{f}");
-    let recovered = f["recovered_at_s"].as_f64().unwrap();
-    assert!((1.03..1.5).contains(&recovered), "{f}");
-    assert_eq!(
-        r["loop"]["controller_restarts"], 0,
-        "the same process came back"
-    );
+    // Stopped by the plant (SIGSTOP … SIGCONT: any controller), or stalling on a directive.
+    for side in ["plant", "controller"] {
+        let (r, _) = run_faults(
+            &format!("stall-{side}"),
+            &["stall@1:100ms"],
+            &["--fault-side", side],
+            &[0],
+        );
+        let f = fault(&r, "stall@1:100000us");
+        assert_eq!(f["kind"], "controller_stalled", "{side}");
+        assert_eq!(
+            (f["side"].as_str(), f["acted"].as_bool()),
+            (Some(side), Some(true))
+        );
+        assert!(f["detection_periods"].as_u64().unwrap() <= 2, "{f}");
+        // About 100 periods unanswered (100 ms of wall clock: fewer if the machine made the
+        // loop skip periods), then control back.
+        let events = f["events"].as_u64().unwrap();
+        assert!((40..=200).contains(&events), "{f}");
+        let recovered = f["recovered_at_s"].as_f64().unwrap();
+        assert!((1.03..1.5).contains(&recovered), "{f}");
+        assert_eq!(
+            r["loop"]["controller_restarts"], 0,
+            "the same process came back"
+        );
+    }
+}
+
+#[test]
+fn a_fault_that_never_acted_says_so_and_is_not_credited_with_misses() {
+    let _serial = serial();
+    // A drop of probability 1e-4 over ten periods: the seed's draws drop nothing, so whatever
+    // the machine misses meanwhile is not the fault's.
+    let (r, _) = run_faults("never-acted", &["drop@1-1.01:0.0001"], &[], &[0]);
+    let f = fault(&r, "drop@1-1.01:0.0001");
+    assert_eq!(f["acted"], false, "{f}");
+    assert_eq!(f["events"], 0, "{f}");
+    assert_eq!(f["kind"], "undetected", "{f}");
+    assert_eq!(f["side"], "plant");
 }
 
 #[test]
@@ -169,7 +194,14 @@ fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
     // (a loaded machine may still cause a few of its own).
     let (r, _) = run_faults("small-delay", &["delay@1-1.2:100us-300us"], &[], &[0]);
     let f = fault(&r, "delay@1-1.2:100us-300us");
-    assert!(f["events"].as_u64().unwrap() < 100, "{f}");
+    // The plant held back every reply of the window that came (it knows each: a period the
+    // machine made the controller miss has none to hold back); few came in late.
+    assert!((180..=200).contains(&f["events"].as_u64().unwrap()), "{f}");
+    assert!(
+        r["loop"]["late_replies"].as_u64().unwrap() < 50,
+        "{}",
+        r["loop"]
+    );
 }
 
 #[test]

@@ -255,14 +255,33 @@ fn a_real_delay_and_its_emulation_agree_on_the_car() {
         "--lateral-irregularity",
         "--quiet",
     ];
+    // Near the margin a machine that stalls the plant (overruns: whole periods lost) pushes the
+    // loop past it, and the car then says nothing about the delay: such a run is repeated (up
+    // to three times; each attempt printed), never counted.
     let real = scratch("delay-real");
-    let mut cmd = plant();
-    cmd.arg("run")
-        .args(base)
-        .args(["--fault", "delay@0-3:600us", "--out"])
-        .arg(&real);
-    let o = run_with_watchdog(cmd, LIMIT);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let mut attempts = Vec::new();
+    loop {
+        let _ = std::fs::remove_dir_all(&real);
+        let mut cmd = plant();
+        cmd.arg("run")
+            .args(base)
+            .args(["--fault", "delay@0-3:600us", "--out"])
+            .arg(&real);
+        let o = run_with_watchdog(cmd, LIMIT);
+        let overruns = read_json(&real.join("report.json"))["loop"]["overruns"]
+            .as_u64()
+            .unwrap();
+        attempts.push(overruns);
+        if overruns <= 30 {
+            assert!(o.status.success(), "{}", stderr(&o));
+            break;
+        }
+        assert!(
+            attempts.len() < 3,
+            "the machine stalled the plant in every attempt (overruns {attempts:?} of 3000 periods)"
+        );
+    }
+    eprintln!("real-time attempts, overruns each: {attempts:?}");
     let emulated = scratch("delay-emulated");
     let mut cmd = plant();
     cmd.arg("run")

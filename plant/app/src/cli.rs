@@ -413,12 +413,24 @@ pub struct RunArgs {
     /// Do not step the physics: the loop's transport alone, same messages (for benchmarks).
     #[arg(long)]
     pub no_physics: bool,
+    /// Who carries out delay, jitter, drop, corrupt and stall in real time: the plant, on its
+    /// side of the link (any controller: replies held back, dropped or altered after they
+    /// arrive, the process stopped with SIGSTOP and resumed with SIGCONT), or the controller,
+    /// told by fault directives (the built-in one; cooperative).
+    #[arg(long, value_enum, default_value_t = FaultSideArg::Plant)]
+    pub fault_side: FaultSideArg,
     /// Run even if the period, or the time after the deadline, cannot hold the plant's own
     /// work per period as measured at start-up (refused otherwise, with the figure).
     #[arg(long)]
     pub allow_overrun: bool,
     #[command(flatten)]
     pub output: OutputArgs,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FaultSideArg {
+    Plant,
+    Controller,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

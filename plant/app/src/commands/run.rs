@@ -1,9 +1,12 @@
 //! `maglev-plant run`: flags → a [`RunConfig`], the loop, and its outputs.
 
-use crate::cli::{ControllerArg, ControllerWaitArg, OnLossArg, PaceArg, RunArgs, WaitingArg};
+use crate::cli::{
+    ControllerArg, ControllerWaitArg, FaultSideArg, OnLossArg, PaceArg, RunArgs, WaitingArg,
+};
 use crate::ending::{self, Ending};
 use crate::output::RunDir;
 use crate::rig::clock::WallClock;
+use crate::rig::faults::FaultSide;
 use crate::rig::supervisor::ControllerSpec;
 use crate::rig::{self, ControllerSource, OnLoss, Pace, RunConfig};
 use anyhow::{bail, Context, Result};
@@ -201,6 +204,10 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
         hold_ns: args.hold.as_nanos() as u64,
         physics: !args.no_physics,
         allow_overrun: args.allow_overrun,
+        fault_side: match args.fault_side {
+            FaultSideArg::Plant => FaultSide::Plant,
+            FaultSideArg::Controller => FaultSide::Controller,
+        },
     })
 }
 

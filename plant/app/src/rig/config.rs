@@ -82,4 +82,6 @@ pub struct RunConfig {
     pub physics: bool,
     /// Run even if the period cannot hold the plant's measured work.
     pub allow_overrun: bool,
+    /// Who carries out the faults on the replies, in real time.
+    pub fault_side: super::faults::FaultSide,
 }

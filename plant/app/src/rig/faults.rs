@@ -39,7 +39,38 @@ struct Entry {
     injected_ns: Option<u64>,
     detected_seq: Option<u64>,
     recovered_seq: Option<u64>,
+    /// The plant carried it out at least once (a reply held back, dropped or altered; a signal).
+    acted: bool,
     record: FaultRecord,
+}
+
+/// Who carries out the faults that act on the replies (stall, delay, jitter, drop, corrupt).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FaultSide {
+    /// The plant, on its side of the link: any controller, knowing nothing of faults.
+    Plant,
+    /// The controller, told by fault directives (the built-in one does; a cooperative mode).
+    Controller,
+    /// In simulated time, by the plant's emulation of the controller's timing (lockstep).
+    Emulated,
+}
+
+impl FaultSide {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Plant => "plant",
+            Self::Controller => "controller",
+            Self::Emulated => "emulated",
+        }
+    }
+}
+
+/// Faults that act on replies one at a time: carried out by the plant, it knows each.
+fn acts_on_replies(f: &Fault) -> bool {
+    matches!(
+        f,
+        Fault::Delay { .. } | Fault::Jitter { .. } | Fault::Drop { .. } | Fault::Corrupt { .. }
+    )
 }
 
 /// Seconds of car statistics kept after recovery.
@@ -49,6 +80,7 @@ const AFTERMATH_S: f64 = 1.0;
 pub struct FaultPlan {
     entries: Vec<Entry>,
     period_s: f64,
+    side: FaultSide,
     /// Trouble with no injected fault to blame (e.g. the machine stalled the loop).
     spontaneous: Option<Entry>,
 }
@@ -75,7 +107,7 @@ fn explains(fault: &Fault, event: Event) -> bool {
 }
 
 impl FaultPlan {
-    pub fn new(faults: &[Fault], period_s: f64) -> Self {
+    pub fn new(faults: &[Fault], period_s: f64, side: FaultSide) -> Self {
         let seq = |t: f64| (t / period_s).round() as u64;
         let entries = faults
             .iter()
@@ -96,6 +128,7 @@ impl FaultPlan {
                     injected_ns: None,
                     detected_seq: None,
                     recovered_seq: None,
+                    acted: false,
                     record: new_record(Some(f.to_string())),
                 }
             })
@@ -103,8 +136,43 @@ impl FaultPlan {
         Self {
             entries,
             period_s,
+            side,
             spontaneous: None,
         }
+    }
+
+    /// Whether entry `e`'s events are the plant's own record of what it did, not the loop's.
+    fn plant_carried(&self, e: &Entry) -> bool {
+        self.side == FaultSide::Plant && acts_on_replies(&e.fault)
+    }
+
+    /// The plant carried out, on the reply to sample `seq`, the faults in `mask` (bit = index):
+    /// each is credited exactly that, and detected at its first.
+    pub fn acted(&mut self, mask: u64, seq: u64, t_s: f64, now_ns: u64) {
+        for (i, e) in self.entries.iter_mut().enumerate() {
+            if i >= 64 || mask & (1 << i) == 0 {
+                continue;
+            }
+            e.acted = true;
+            if !(self.side == FaultSide::Plant && acts_on_replies(&e.fault)) {
+                // A stall: stopping the process is the act; the loop sees its effect.
+                continue;
+            }
+            e.record.events += 1;
+            if e.detected_seq.is_none() {
+                let kind = match e.fault {
+                    Fault::Drop { .. } => Detected::DroppedReplies,
+                    Fault::Corrupt { .. } => Detected::RejectedCommands,
+                    _ => Detected::LateReplies,
+                };
+                detect(e, kind, seq, t_s, now_ns);
+            }
+        }
+    }
+
+    /// The plant carried out entry `i` (a signal sent to the controller's process).
+    pub fn mark_acted(&mut self, i: usize) {
+        self.entries[i].acted = true;
     }
 
     pub fn is_empty(&self) -> bool {
@@ -175,6 +243,7 @@ impl FaultPlan {
     /// Records an event of period `seq` (simulated time `t_s`, wall clock `now_ns`).
     pub fn event(&mut self, event: Event, seq: u64, t_s: f64, now_ns: u64) {
         let period_s = self.period_s;
+        let plant_side = self.side == FaultSide::Plant;
         let mut spontaneous = false;
         let entry = match self.culprit(seq, event) {
             Some(e) => e,
@@ -201,6 +270,7 @@ impl FaultPlan {
                     injected_ns: None,
                     detected_seq: None,
                     recovered_seq: None,
+                    acted: true,
                     record: new_record(None),
                 });
                 if s.recovered_seq.is_some() {
@@ -249,8 +319,12 @@ impl FaultPlan {
                 }
             }
             // Trouble a fault's kind cannot cause (a machine's miss inside a corrupt window) is
-            // not credited to it: it is counted in the loop's totals only.
-            (_, Some(_)) if !spontaneous && !explains(&entry.fault, event) => {}
+            // not credited to it, nor is anything to a fault the plant carried out itself (it
+            // knows what it did: [`Self::acted`]); both are counted in the loop's totals only.
+            (_, Some(_))
+                if !spontaneous
+                    && (!explains(&entry.fault, event)
+                        || plant_side && acts_on_replies(&entry.fault)) => {}
             (_, Some(kind)) => {
                 entry.record.events += 1;
                 // A stall or loss outranks the misses that led to it.
@@ -291,6 +365,17 @@ impl FaultPlan {
             .iter()
             .map(|e| {
                 let mut r = e.record.clone();
+                let side = match e.fault {
+                    Fault::Kill { .. } | Fault::Restart { .. } => FaultSide::Plant,
+                    _ => self.side,
+                };
+                r.side = Some(side.name().into());
+                // The plant knows what it did; of what the controller did it sees the effect.
+                r.acted = if self.plant_carried(e) {
+                    e.acted
+                } else {
+                    e.acted || r.events > 0 || e.detected_seq.is_some()
+                };
                 r.injected_at_s = Some(e.start_seq as f64 * self.period_s);
                 if r.min_gap_z.is_infinite() {
                     r.min_gap_z = f64::NAN;
@@ -343,7 +428,7 @@ mod tests {
 
     fn plan(specs: &[&str]) -> FaultPlan {
         let faults: Vec<Fault> = specs.iter().map(|s| s.parse().unwrap()).collect();
-        FaultPlan::new(&faults, 1e-3)
+        FaultPlan::new(&faults, 1e-3, FaultSide::Controller)
     }
 
     #[test]

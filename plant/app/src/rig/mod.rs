@@ -7,7 +7,8 @@
 //!   sees it (attached, lost, restarted);
 //! - [`run`]: the loop, one period at a time; [`reply`]: what an arriving command is;
 //!   [`ruling`]: which command acts (the degraded modes);
-//! - [`faults`]: the fault schedule and timeline; [`status`]: the status line and memory samples;
+//! - [`faults`]: the fault schedule and timeline; [`plant_side`]: faults the plant carries out
+//!   on its side of the link; [`status`]: the status line and memory samples;
 //!   [`spool`]: the time history written off the loop; [`report`]: the end table.
 //!
 //! Nothing is left behind: the link's last part ([`maglev_shared::ipc::Leftovers`]) cleans the
@@ -19,6 +20,7 @@ pub mod config;
 pub mod controller;
 pub mod faults;
 pub mod link;
+pub mod plant_side;
 pub mod reply;
 pub mod report;
 pub mod ruling;

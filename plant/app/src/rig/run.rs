@@ -15,8 +15,9 @@ use super::attach::attach;
 use super::clock::Clock;
 use super::config::{ControllerSource, Pace, RunConfig};
 use super::controller::{Attached, ControllerState};
-use super::faults::{Action, Event, FaultPlan};
+use super::faults::{Action, Event, FaultPlan, FaultSide};
 use super::link::PlantLink;
+use super::plant_side::{PeriodFaults, PlantSide};
 use super::reply::{classify, Verdict};
 use super::ruling::{rule, Ruling, Situation};
 use super::spool::Spool;
@@ -172,6 +173,10 @@ struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
     directives: Vec<FaultDirective>,
     setup: ControllerSetup,
     ctl: ControllerState,
+    /// The faults the plant carries out on its side of the link (real time, `--fault-side
+    /// plant`), and what they do in this period.
+    plant_side: Option<PlantSide>,
+    period_faults: PeriodFaults,
     first_pid: u32,
     monitor: Monitor,
     sim: Simulation,
@@ -216,12 +221,20 @@ pub fn run<S: Service, C: Clock, W: Write + Send + 'static>(
     // core instead of landing on the controller's.
     let supervisor = SupervisorThread::start::<S>()?;
     let setup = model.controller_setup().ok_or(RigError::Uncontrolled)?;
-    let plan = FaultPlan::new(&cfg.faults, model.dt_s);
-    // In lockstep the plant emulates the timing faults in simulated time; the controller is
-    // told of them only in real time, where it carries them out.
-    let directives = match cfg.pace {
-        Pace::Realtime => plan.directives(cfg.fault_seed),
-        Pace::Lockstep => Vec::new(),
+    // In lockstep the plant emulates the timing faults in simulated time; in real time the
+    // plant carries them out on its side of the link, or tells the controller to.
+    let side = match cfg.pace {
+        Pace::Lockstep => FaultSide::Emulated,
+        Pace::Realtime => cfg.fault_side,
+    };
+    let plan = FaultPlan::new(&cfg.faults, model.dt_s, side);
+    let (directives, plant_side) = match side {
+        FaultSide::Controller => (plan.directives(cfg.fault_seed), None),
+        FaultSide::Plant => (
+            Vec::new(),
+            Some(PlantSide::new(&plan.directives(cfg.fault_seed))),
+        ),
+        FaultSide::Emulated => (Vec::new(), None),
     };
     let link = PlantLink::<S>::create(run_id.clone())?;
     let ctl = attach(&link, &supervisor, cfg, &setup, &directives)?;
@@ -235,6 +248,7 @@ pub fn run<S: Service, C: Clock, W: Write + Send + 'static>(
         directives,
         setup,
         ctl,
+        plant_side,
         &prepared,
         csv,
         every,
@@ -256,6 +270,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         directives: Vec<FaultDirective>,
         setup: ControllerSetup,
         ctl: ControllerState,
+        plant_side: Option<PlantSide>,
         prepared: &Prepared,
         csv: Option<W>,
         every: u64,
@@ -328,6 +343,8 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             directives,
             setup,
             ctl,
+            plant_side,
+            period_faults: PeriodFaults::default(),
             first_pid,
             monitor,
             sim,
@@ -375,6 +392,12 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             self.latency
                 .record(Metric::WakeupLate, woke.saturating_sub(period_start));
         }
+        if let Some(p) = self.plant_side.as_mut() {
+            let pid = self.ctl.awaited().then_some(self.ctl.pid).flatten();
+            self.period_faults = p.period(seq, self.clock.now_ns(), pid);
+            self.plan
+                .acted(self.period_faults.stalled, seq, t_s, self.clock.now_ns());
+        }
         self.sim.sample(&mut self.sample);
         let fate = self.emulation.as_mut().map(|e| e.fate(seq));
         let reply = if fate == Some(Fate::Stalled) {
@@ -414,9 +437,23 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         let Reply::Answered(cmd, arrived) = reply else {
             return reply;
         };
+        // On the plant's side of the link, a reply that arrived is held back, dropped or
+        // altered as the schedule says, exactly as the emulation does in simulated time.
+        let fate = fate.or_else(|| self.plant_fate(arrived, seq, t_s));
         match fate {
             None => self.arrivals.arrive(arrived, &cmd),
-            Some(Fate::Arrives(due)) => self.arrivals.arrive(due, &cmd),
+            Some(Fate::Arrives(due)) => {
+                self.arrivals.arrive(due, &cmd);
+                // Held back by the plant past its deadline, in real time: as late as a reply
+                // that came that late (a slow controller, not a lost one).
+                let deadline = self.deadline_ns as f64 / self.cfg.period_ns as f64;
+                if self.plant_side.is_some() && (due.period > seq || due.fraction > deadline) {
+                    self.lp.late_replies += 1;
+                    self.lp.deadline_misses += 1;
+                    self.lp.misses_excluding_late_wakeups += 1;
+                    return Reply::LateOnly;
+                }
+            }
             Some(Fate::Corrupt) => {
                 self.lp.rejected_commands += 1;
                 self.plan
@@ -432,6 +469,24 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         reply
     }
 
+    /// What the plant's side of the link does to this period's reply, if anything.
+    fn plant_fate(&mut self, arrived: Due, seq: u64, t_s: f64) -> Option<Fate> {
+        self.plant_side.as_ref()?;
+        let m = self.period_faults.reply;
+        if m.acted_by == 0 {
+            return None;
+        }
+        self.plan.acted(m.acted_by, seq, t_s, self.clock.now_ns());
+        Some(if m.drop {
+            Fate::Dropped
+        } else if m.corrupt {
+            Fate::Corrupt
+        } else {
+            let delay = m.delay_ns as f64 / self.cfg.period_ns as f64;
+            Fate::Arrives(Due::after(seq, arrived.fraction + delay))
+        })
+    }
+
     /// The supervisor's faults due at this period (kill, restart).
     fn inject_faults(&mut self, seq: u64) {
         for (i, action) in self.plan.actions_at(seq).collect::<Vec<_>>() {
@@ -440,6 +495,13 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 Action::Kill => {
                     if let Some(c) = self.ctl.child.as_ref() {
                         c.signal(libc::SIGKILL);
+                        self.plan.mark_acted(i);
+                    } else if let Some(pid) = self.ctl.pid.filter(|_| self.ctl.awaited()) {
+                        // A controller started by hand: the pid of its Hello, checked to be
+                        // the process that sent it.
+                        // SAFETY: a signal to the admitted controller's process.
+                        unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
+                        self.plan.mark_acted(i);
                     }
                 }
                 Action::Restart => {
@@ -704,8 +766,11 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             clock,
             first_pid,
             arrivals,
+            plant_side,
             ..
         } = self;
+        // A controller stopped by a stall is resumed, so it can read the shutdown.
+        drop(plant_side);
         link.send_shutdown();
         if let Some(c) = ctl.child.as_mut() {
             // It exits on the shutdown sample; one that does not is stopped.
@@ -798,6 +863,7 @@ mod tests {
             hold_ns: 20_000_000,
             physics: true,
             allow_overrun: false,
+            fault_side: FaultSide::Plant,
         }
     }
 

@@ -1,0 +1,247 @@
+#!/usr/bin/env python3
+"""A complete maglev controller in Python, written from docs/PROTOCOL.md alone: the handshake,
+the setup, the documented law of both models (paper PI, EMS state feedback, the lateral and yaw
+law with the guideway fit), and the shutdown. Needs `pip install iceoryx2==0.10.0`.
+
+    maglev-plant run --controller external --run-id lab1 &
+    python3 examples/python/controller.py --run-id lab1
+
+`--contract FILE` (the output of `maglev-plant contract --json`) checks every layout below
+against the plant's before attaching, and takes the layout hash from it.
+"""
+
+import argparse
+import ctypes as C
+import json
+import os
+import sys
+import time
+
+import iceoryx2 as iox2
+
+PROTOCOL_VERSION = 3
+LAYOUT_HASH = 0x2AA32D3DF36FC3A9
+MAX_MAGNETS = 32
+HANDSHAKE_MAGIC = int.from_bytes(b"MAGLEVH1", "little")
+HELLO, READY, ADMITTED = 0, 1, 1
+SHUTDOWN_SEQ = 2**64 - 1
+LAW_PAPER_PI, LAW_EMS = 0, 1
+LATERAL_ABSOLUTE = 1
+MIN_GAP_M = 1e-4
+U64, U32, F64 = C.c_uint64, C.c_uint32, C.c_double
+
+
+def message(name, fields):
+    """A #[repr(C)] message with the type name iceoryx2 checks."""
+    return type(name, (C.Structure,), {"_fields_": fields,
+                                       "type_name": classmethod(lambda cls: "maglev::" + name)})
+
+
+Hello = message("Hello", [("magic", U64), ("layout_hash", U64), ("protocol", U32),
+                          ("kind", U32), ("pid", U64)])
+Welcome = message("Welcome", [("magic", U64), ("layout_hash", U64), ("protocol", U32),
+                              ("accepted", U32), ("controller_pid", U64)])
+MagnetSample = message("MagnetSample", [(n, F64) for n in (
+    "gap_z_m", "gap_z_rate_m_per_s", "current_a", "offset_y_m", "offset_y_rate_m_per_s")])
+CarSample = message("CarSample", [(n, F64) for n in (
+    "lateral_m", "lateral_rate_m_per_s", "yaw_rad", "yaw_rate_rad_per_s",
+    "vertical_m", "vertical_rate_m_per_s", "pitch_rad", "pitch_rate_rad_per_s")])
+StateSample = message("StateSample", [("seq", U64), ("t_sim_s", F64), ("sent_ns", U64),
+                                      ("magnets", U32), ("_reserved", U32), ("car", CarSample),
+                                      ("magnet", MagnetSample * MAX_MAGNETS)])
+Command = message("Command", [("answers_seq", U64), ("received_ns", U64), ("sent_ns", U64),
+                              ("magnets", U32), ("_reserved", U32), ("lateral_force_n", F64),
+                              ("yaw_moment_nm", F64), ("voltage_v", F64 * MAX_MAGNETS)])
+ControllerSetup = message("ControllerSetup", [
+    ("period_s", F64), ("magnets", U32), ("levitation_law", U32), ("lateral_reference", U32),
+    ("_reserved", U32)] + [(n, F64) for n in (
+        "supply_limit_v", "voltage0_v", "gamma_z0", "gap_z0_m", "kp", "ki", "k_gap_v_per_m",
+        "k_gap_rate_v_s_per_m", "k_flux_v_m_per_a", "k_integral_v_per_m_s", "lateral_static_n",
+        "lateral_gain_n_per_m", "lateral_rate_gain_n_s_per_m", "yaw_scale_m", "yaw_gain",
+        "yaw_rate_gain", "gap_y0_m")] + [("offset_m", F64 * MAX_MAGNETS)])
+MESSAGES = [Hello, Welcome, MagnetSample, CarSample, StateSample, Command, ControllerSetup]
+
+
+def check_contract(path):
+    """Every field of every message where the plant has it; returns the plant's layout hash."""
+    contract = json.load(open(path))
+    assert contract["protocol_version"] == PROTOCOL_VERSION, contract["protocol_version"]
+    layouts = {l["name"]: l for l in contract["layouts"]}
+    for m in MESSAGES:
+        l = layouts[m.__name__]
+        assert C.sizeof(m) == l["size"] and C.alignment(m) == l["align"], m.__name__
+        ours = [(n, getattr(m, n).offset) for n, _ in m._fields_]
+        theirs = [(f["name"], f["offset"]) for f in l["fields"]]
+        assert ours == theirs, f"{m.__name__}: {ours} != {theirs}"
+    return int(contract["layout_hash"], 16)
+
+
+def now_ns():
+    return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
+
+
+class Law:
+    """docs/PROTOCOL.md, "The law, from the setup alone", step by step."""
+
+    def __init__(self, s):
+        self.s, self.k = s, s.magnets
+        d = [s.offset_m[i] for i in range(self.k)]
+        self.mean = sum(d) / self.k
+        spread = sum((x - self.mean) ** 2 for x in d)
+        scale = max(x * x for x in d)
+        fit = spread > 1e-12 * scale
+        self.w = [(x - self.mean) / spread if fit else 0.0 for x in d]
+        self.c = [x - self.mean if fit else 0.0 for x in d]
+        self.pi = [0.0] * self.k          # paper: one integral per magnet
+        self.s_h = self.s_p = 0.0         # EMS: heave and pitch integrals
+
+    def paper(self, m, cmd):
+        s, lim = self.s, self.s.supply_limit_v
+        for i in range(self.k):
+            h = m[i].gap_z_m
+            h = h if (h == h and abs(h) != float("inf") and h > MIN_GAP_M) else MIN_GAP_M
+            e = s.gamma_z0 - m[i].current_a / h
+            e = e if (e == e and abs(e) != float("inf")) else 0.0
+            tentative = self.pi[i] + e * s.period_s
+            v = s.voltage0_v + s.kp * e + s.ki * tentative
+            push = s.ki * e
+            if (v > lim and push > 0.0) or (v < -lim and push < 0.0):
+                v = s.voltage0_v + s.kp * e + s.ki * self.pi[i]
+            else:
+                self.pi[i] = tentative
+            cmd.voltage_v[i] = min(max(v, -lim), lim)
+
+    def ems(self, m, cmd):
+        s, lim = self.s, self.s.supply_limit_v
+        lowest, highest, pitch_e, saturated = float("inf"), float("-inf"), 0.0, False
+        for i in range(self.k):
+            e, rate, cur = m[i].gap_z_m - s.gap_z0_m, m[i].gap_z_rate_m_per_s, m[i].current_a
+            if all(x == x and abs(x) != float("inf") for x in (e, rate, cur)):
+                flux = cur / max(m[i].gap_z_m, MIN_GAP_M) - s.gamma_z0
+            else:
+                e, rate, flux = 0.0, 0.0, 0.0
+            lowest, highest = min(lowest, e), max(highest, e)
+            pitch_e += self.w[i] * e
+            integral = self.s_h + self.c[i] * self.s_p
+            u = s.voltage0_v - (s.k_gap_v_per_m * e + s.k_gap_rate_v_s_per_m * rate
+                                + s.k_flux_v_m_per_a * flux + s.k_integral_v_per_m_s * integral)
+            v = min(max(u, -lim), lim)
+            cmd.voltage_v[i] = v
+            saturated = saturated or abs(v) >= lim
+        if not saturated:
+            self.s_h += s.period_s * 0.5 * (lowest + highest)
+            self.s_p += s.period_s * pitch_e
+
+    def update(self, x, cmd):
+        s, m = self.s, x.magnet
+        (self.ems if s.levitation_law == LAW_EMS else self.paper)(m, cmd)
+        for i in range(self.k, MAX_MAGNETS):
+            cmd.voltage_v[i] = 0.0
+        if s.lateral_reference == LATERAL_ABSOLUTE:
+            u, ur = x.car.lateral_m, x.car.lateral_rate_m_per_s
+            th, thr = x.car.yaw_rad, x.car.yaw_rate_rad_per_s
+        else:
+            total = total_rate = th = thr = 0.0
+            for i in range(self.k):
+                delta = m[i].offset_y_m - s.gap_y0_m
+                total += delta
+                total_rate += m[i].offset_y_rate_m_per_s
+                th += self.w[i] * delta
+                thr += self.w[i] * m[i].offset_y_rate_m_per_s
+            u = total / self.k - self.mean * th
+            ur = total_rate / self.k - self.mean * thr
+        cmd.lateral_force_n = s.lateral_static_n - (s.lateral_gain_n_per_m * u
+                                                    + s.lateral_rate_gain_n_s_per_m * ur)
+        cmd.yaw_moment_nm = -s.yaw_scale_m * (s.yaw_gain * th + s.yaw_rate_gain * thr)
+        cmd.magnets = self.k
+        cmd.answers_seq = x.seq
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--run-id", required=True)
+    ap.add_argument("--contract", help="maglev-plant contract --json output to check against")
+    ap.add_argument("--plant-pid", type=int, help="obey only a plant with this pid")
+    ap.add_argument("--connect-timeout-s", type=float, default=10.0)
+    ap.add_argument("--silence-s", type=float, default=5.0, help="exit after this long unfed")
+    ap.add_argument("--wait", default="spin")   # accepted as the plant passes it; always spins
+    ap.add_argument("--core", type=int)
+    args = ap.parse_args()
+    layout_hash = check_contract(args.contract) if args.contract else LAYOUT_HASH
+    if args.core is not None:
+        os.sched_setaffinity(0, {args.core})
+
+    config = iox2.config.default()
+    config.global_cfg.prefix = iox2.FileName.new(f"mglv_{args.run_id}_")
+    node = (iox2.NodeBuilder.new().name(iox2.NodeName.new("py-controller")).config(config)
+            .signal_handling_mode(iox2.SignalHandlingMode.HandleTerminationRequests)
+            .create(iox2.ServiceType.Ipc))
+    deadline = time.monotonic() + args.connect_timeout_s
+
+    def open_service(channel, payload):
+        name = iox2.ServiceName.new(f"maglev/{args.run_id}/{channel}")
+        while True:
+            try:
+                return node.service_builder(name).publish_subscribe(payload).open()
+            except Exception:
+                if time.monotonic() > deadline:
+                    sys.exit(f"py-controller: no plant serves run {args.run_id}")
+                time.sleep(0.005)
+
+    hello_pub = open_service("hello", Hello).publisher_builder().create()
+    welcome_sub = open_service("welcome", Welcome).subscriber_builder().create()
+    me = os.getpid()
+    welcome = plant = None
+    while welcome is None:
+        hello_pub.send_copy(Hello(HANDSHAKE_MAGIC, layout_hash, PROTOCOL_VERSION, HELLO, me))
+        for _ in range(10):
+            got = welcome_sub.receive()
+            if got is not None:
+                w, sender = got.payload().contents, got.header.node_id
+                if (w.magic == HANDSHAKE_MAGIC and w.controller_pid == me and
+                        (args.plant_pid is None or sender.pid(iox2.ServiceType.Ipc) == args.plant_pid)):
+                    welcome, plant = Welcome.from_buffer_copy(w), sender.value
+                    break
+            time.sleep(0.001)
+        if welcome is None and time.monotonic() > deadline:
+            sys.exit("py-controller: no plant answered")
+    if welcome.accepted != ADMITTED:
+        print(f"py-controller: refused by the plant (code {welcome.accepted}; its layout "
+              f"{welcome.layout_hash:016x})", file=sys.stderr)
+        sys.exit(3)
+
+    setup_sub = open_service("setup", ControllerSetup).subscriber_builder().create()
+    state_sub = open_service("state", StateSample).subscriber_builder().create()
+    command_pub = open_service("command", Command).publisher_builder().create()
+    hello_pub.send_copy(Hello(HANDSHAKE_MAGIC, layout_hash, PROTOCOL_VERSION, READY, me))
+    setup = None
+    while setup is None:
+        got = setup_sub.receive()
+        if got is not None and got.header.node_id.value == plant:
+            setup = ControllerSetup.from_buffer_copy(got.payload().contents)
+        elif time.monotonic() > deadline:
+            sys.exit("py-controller: admitted but no setup came")
+        else:
+            time.sleep(0.0002)
+
+    law, cmd, quiet_since = Law(setup), Command(), time.monotonic()
+    while True:
+        got = state_sub.receive()
+        if got is None:
+            if time.monotonic() - quiet_since > args.silence_s:
+                sys.exit(f"py-controller: no sample for {args.silence_s} s; the plant is gone")
+            continue
+        received = now_ns()
+        if got.header.node_id.value != plant:
+            continue
+        x = got.payload().contents
+        if x.seq == SHUTDOWN_SEQ:
+            break
+        law.update(x, cmd)
+        cmd.received_ns, cmd.sent_ns = received, now_ns()
+        command_pub.send_copy(cmd)
+        quiet_since = time.monotonic()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,186 @@
+//! A controller in another language, from the documents alone: examples/python/controller.py on
+//! PyPI's iceoryx2 0.10.0 binding, in a virtual environment this test makes (and reuses), run
+//! by the real plant as its controller. In lockstep it must reproduce `simulate` (within 1e-9
+//! relative on every summary figure; it does bit for bit), for both models; in real time at
+//! 1 kHz it must keep the car flying for 5 s.
+
+use maglev_tests::*;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+use std::time::Duration;
+
+const LIMIT: Duration = Duration::from_secs(300);
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The virtual environment's python, with iceoryx2 0.10.0 installed (made on first use).
+fn python() -> &'static PathBuf {
+    static PY: OnceLock<PathBuf> = OnceLock::new();
+    PY.get_or_init(|| {
+        let venv = root().join("target/python-venv");
+        let py = venv.join("bin/python");
+        let ready = |py: &Path| {
+            Command::new(py)
+                .args(["-c", "import iceoryx2"])
+                .output()
+                .is_ok_and(|o| o.status.success())
+        };
+        if !ready(&py) {
+            let o = Command::new("python3")
+                .args(["-m", "venv"])
+                .arg(&venv)
+                .output()
+                .expect("python3 runs");
+            assert!(
+                o.status.success(),
+                "python3 -m venv: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let o = Command::new(&py)
+                .args(["-m", "pip", "install", "--quiet", "iceoryx2==0.10.0"])
+                .output()
+                .expect("pip runs");
+            assert!(
+                o.status.success(),
+                "pip install iceoryx2==0.10.0: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+        assert!(ready(&py), "iceoryx2 does not import in {}", venv.display());
+        py
+    })
+}
+
+/// A wrapper the plant starts as its controller (`--controller-bin`), passing its flags on,
+/// with the plant's contract to check the example's layouts against.
+fn controller_bin(dir: &Path) -> PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let contract = dir.join("contract.json");
+    let o = plant().args(["contract", "--json"]).output().unwrap();
+    assert!(o.status.success());
+    std::fs::write(&contract, &o.stdout).unwrap();
+    let script = root().join("examples/python/controller.py");
+    let bin = dir.join("py-controller");
+    std::fs::write(
+        &bin,
+        format!(
+            "#!/bin/sh\nexec {} {} --contract {} \"$@\"\n",
+            python().display(),
+            script.display(),
+            contract.display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).unwrap();
+    bin
+}
+
+fn figures(v: &serde_json::Value, path: String, out: &mut Vec<(String, f64)>) {
+    match v {
+        serde_json::Value::Number(n) => out.push((path, n.as_f64().unwrap())),
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                figures(x, format!("{path}.{k}"), out);
+            }
+        }
+        serde_json::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                figures(x, format!("{path}[{i}]"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+#[test]
+fn the_python_controller_reproduces_simulate_in_lockstep_for_both_models() {
+    let _serial = serial();
+    for model in ["paper", "ems"] {
+        let dir = scratch(&format!("python-{model}"));
+        let bin = controller_bin(&dir);
+        let args = [
+            "--model",
+            model,
+            "--spans",
+            "3",
+            "--duration",
+            "1",
+            "--quiet",
+        ];
+        let mut cmd = plant();
+        cmd.arg("run")
+            .args(args)
+            .args(["--pace", "lockstep", "--controller-bin"])
+            .arg(&bin)
+            .arg("--out")
+            .arg(dir.join("lockstep"));
+        let o = run_with_watchdog(cmd, LIMIT);
+        assert!(o.status.success(), "{model}: {}", stderr(&o));
+        let mut cmd = plant();
+        cmd.arg("simulate")
+            .args(args)
+            .arg("--out")
+            .arg(dir.join("sim"));
+        let o = run_with_watchdog(cmd, LIMIT);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        figures(
+            &read_json(&dir.join("lockstep/summary.json")),
+            String::new(),
+            &mut a,
+        );
+        figures(
+            &read_json(&dir.join("sim/summary.json")),
+            String::new(),
+            &mut b,
+        );
+        assert_eq!(a.len(), b.len());
+        assert!(a.len() > 20, "{a:?}");
+        for ((name, x), (_, y)) in a.iter().zip(&b) {
+            let rel = (x - y).abs() / y.abs().max(1e-300);
+            assert!(x == y || rel <= 1e-9, "{model} {name}: {x} vs {y}");
+        }
+        let r = read_json(&dir.join("lockstep/report.json"));
+        assert_eq!(r["loop"]["cycles"], 1000);
+        assert_eq!(r["loop"]["rejected_commands"], 0);
+    }
+}
+
+#[test]
+fn the_python_controller_flies_the_car_at_1_khz_in_real_time() {
+    let _serial = serial();
+    let dir = scratch("python-realtime");
+    let bin = controller_bin(&dir);
+    let mut cmd = plant();
+    cmd.args([
+        "run",
+        "--spans",
+        "3",
+        "--duration",
+        "5",
+        "--quiet",
+        "--controller-bin",
+    ])
+    .arg(&bin)
+    .arg("--out")
+    .arg(dir.join("run"));
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&dir.join("run/report.json"));
+    let l = &r["loop"];
+    assert_eq!(l["cycles"], 5000);
+    assert_eq!(r["vehicle"]["contact"], false);
+    // It answers (Python computes in tens of µs; the machine may steal a few periods).
+    assert!(l["round_trip_ns"]["count"].as_u64().unwrap() > 4500, "{l}");
+    assert_eq!(l["rejected_commands"], 0);
+    eprintln!(
+        "python controller at 1 kHz: compute p50 {} ns, p99 {} ns; round trip p99 {} ns; misses {}",
+        l["controller_compute_ns"]["p50"],
+        l["controller_compute_ns"]["p99"],
+        l["round_trip_ns"]["p99"],
+        l["deadline_misses"]
+    );
+}
