@@ -85,7 +85,10 @@ fn both_cars_cross_80_spans_at_40_to_100_kmh_without_contact() {
         .expect("docs/MODEL.md");
     let begin = "<!-- BEGIN crossings -->\n";
     let start = doc.find(begin).expect("a BEGIN crossings marker") + begin.len();
-    let end = start + doc[start..].find("<!-- END crossings -->").expect("an END marker");
+    let end = start
+        + doc[start..]
+            .find("<!-- END crossings -->")
+            .expect("an END marker");
     assert!(
         doc[start..end] == table,
         "docs/MODEL.md §4.4's crossings should be:\n{table}"
