@@ -29,6 +29,16 @@ fn headline(s: &Summary) -> [(&'static str, f64, f64); 5] {
 
 #[test]
 fn headline_maxima_converge_in_dt_and_modes() {
+    // The table docs/MODEL.md §4.5 quotes: one column per (vehicle, refinement).
+    let names = [
+        "a_v,max (m/s²)",
+        "a_l,max (m/s²)",
+        "gap_z_min (m)",
+        "span 1 u_z,mid,max (m)",
+        "span 1 u_y,mid,max (m)",
+        "span 1 a_z,mid,max (m/s², not asserted)",
+    ];
+    let mut cells: Vec<Vec<String>> = vec![Vec::new(); names.len()];
     for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
         let base = Scenario {
             vehicle,
@@ -45,23 +55,41 @@ fn headline_maxima_converge_in_dt_and_modes() {
             ..base.clone()
         });
         for (label, other) in [("dt/2", &half_dt), ("2×modes", &double_modes)] {
-            for ((name, a, tolerance), (_, b, _)) in
-                headline(&reference).into_iter().zip(headline(other))
+            for (i, ((name, a, tolerance), (_, b, _))) in headline(&reference)
+                .into_iter()
+                .zip(headline(other))
+                .enumerate()
             {
                 let change = rel(b, a);
-                eprintln!(
-                    "{vehicle:?} {label}: {name} {a:.5e} → {b:.5e} ({:+.2}%)",
+                cells[i].push(format!(
+                    "{a:.4e} → {b:.4e} ({:+.2} %)",
                     100.0 * (b / a - 1.0)
-                );
+                ));
                 assert!(
                     change < tolerance,
                     "{vehicle:?} {label}: {name} changed by {change}"
                 );
             }
-            eprintln!(
-                "{vehicle:?} {label}: az_mid_max (span 1, not asserted) {:.3} → {:.3} m/s²",
-                reference.spans["1"].az_mid_max, other.spans["1"].az_mid_max
-            );
+            let (a, b) = (reference.spans["1"].az_mid_max, other.spans["1"].az_mid_max);
+            cells[5].push(format!("{a:.4} → {b:.4} ({:+.1} %)", 100.0 * (b / a - 1.0)));
         }
     }
+    let mut table = String::from(
+        "| quantity | MG-1 dt/2 | MG-1 2×modes | MG-2 dt/2 | MG-2 2×modes |\n| --- | --- | --- | --- | --- |\n",
+    );
+    for (name, row) in names.iter().zip(&cells) {
+        table += &format!("| {name} | {} |\n", row.join(" | "));
+    }
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/MODEL.md"))
+        .expect("docs/MODEL.md");
+    let begin = "<!-- BEGIN convergence -->\n";
+    let start = doc.find(begin).expect("a BEGIN convergence marker") + begin.len();
+    let end = start
+        + doc[start..]
+            .find("<!-- END convergence -->")
+            .expect("an END marker");
+    assert!(
+        doc[start..end] == table,
+        "docs/MODEL.md §4.5's table should be:\n{table}"
+    );
 }
