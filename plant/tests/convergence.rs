@@ -80,16 +80,8 @@ fn headline_maxima_converge_in_dt_and_modes() {
     for (name, row) in names.iter().zip(&cells) {
         table += &format!("| {name} | {} |\n", row.join(" | "));
     }
-    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/MODEL.md"))
-        .expect("docs/MODEL.md");
-    let begin = "<!-- BEGIN convergence -->\n";
-    let start = doc.find(begin).expect("a BEGIN convergence marker") + begin.len();
-    let end = start
-        + doc[start..]
-            .find("<!-- END convergence -->")
-            .expect("an END marker");
     assert!(
-        doc[start..end] == table,
+        common::model_md_block("convergence") == table,
         "docs/MODEL.md §4.5's table should be:\n{table}"
     );
 }

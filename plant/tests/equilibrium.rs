@@ -81,16 +81,8 @@ fn both_cars_cross_80_spans_at_40_to_100_kmh_without_contact() {
         }
     }
     // docs/MODEL.md §4.4 quotes this table: it is what the code computes, never typed in.
-    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/MODEL.md"))
-        .expect("docs/MODEL.md");
-    let begin = "<!-- BEGIN crossings -->\n";
-    let start = doc.find(begin).expect("a BEGIN crossings marker") + begin.len();
-    let end = start
-        + doc[start..]
-            .find("<!-- END crossings -->")
-            .expect("an END marker");
     assert!(
-        doc[start..end] == table,
+        common::model_md_block("crossings") == table,
         "docs/MODEL.md §4.4's crossings should be:\n{table}"
     );
 }

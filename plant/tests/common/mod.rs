@@ -25,3 +25,16 @@ pub fn run_model(model: Model, each: impl FnMut(&Simulation)) -> Summary {
 pub fn rel(a: f64, b: f64) -> f64 {
     ((a - b) / b).abs()
 }
+
+/// The block of docs/MODEL.md between `<!-- BEGIN name -->` and `<!-- END name -->`: what a
+/// test compares with the figures it computes, so the document quotes the code.
+pub fn model_md_block(name: &str) -> String {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/MODEL.md"))
+        .expect("docs/MODEL.md");
+    let begin = format!("<!-- BEGIN {name} -->\n");
+    let start = doc.find(&begin).expect("a BEGIN marker") + begin.len();
+    let end = doc[start..]
+        .find(&format!("<!-- END {name} -->"))
+        .expect("an END marker");
+    doc[start..start + end].to_string()
+}
