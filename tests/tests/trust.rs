@@ -43,6 +43,8 @@ fn open<T: std::fmt::Debug + ipc::ZeroCopySend>(
 /// right-hash Hello of its own.
 fn rogue(id: String, stop: Arc<AtomicBool>) -> Mischief {
     let run = RunId::new(&id).unwrap();
+    // Before the node: a rogue leaves nothing behind either.
+    let _leftovers = ipc::Leftovers::<Ipc>::new(&run);
     let node = ipc::node::<Ipc>(&run, "rogue").unwrap();
     let hello =
         ipc::publisher(&open::<Hello>(&node, &run, Channel::Hello), Channel::Hello).unwrap();
@@ -136,6 +138,7 @@ fn run_beside_a_rogue(tag: &str, args: &[&str]) -> (Mischief, std::path::PathBuf
     let o = run_with_watchdog(cmd, LIMIT);
     stop.store(true, Ordering::Relaxed);
     let m = rogue.join().unwrap();
+    assert_eq!(leftovers_of(&id), Vec::<String>::new());
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
     (m, out, err)
@@ -227,6 +230,7 @@ fn in_real_time_a_rogue_that_pre_empts_the_controller_does_not_fly_the_car() {
 /// grabbing any slot that frees. Returns how many it held at most.
 fn hog(id: String, greedy: bool, ready: Arc<AtomicBool>, stop: Arc<AtomicBool>) -> usize {
     let run = RunId::new(&id).unwrap();
+    let _leftovers = ipc::Leftovers::<Ipc>::new(&run);
     let node = ipc::node::<Ipc>(&run, "hog").unwrap();
     let f = open::<Command>(&node, &run, Channel::Command);
     // Once the controller has its publisher: it is to keep its slot, and have no other.
@@ -292,6 +296,7 @@ fn restart_beside_a_hog(
     let (status, err) = finish(child, LIMIT);
     stop.store(true, Ordering::Relaxed);
     let held = hogging.join().unwrap();
+    assert_eq!(leftovers_of(&id), Vec::<String>::new());
     assert!(out.join("report.json").is_file(), "{status}: {err}");
     (
         status.code(),
