@@ -253,3 +253,98 @@ fn protocol_md_states_the_contract_the_code_has() {
         "the hashes PROTOCOL.md states"
     );
 }
+
+/// Three significant figures, in ms.
+fn ms3(s: f64) -> String {
+    let ms = s * 1e3;
+    if ms >= 10.0 {
+        format!("{ms:.1} ms")
+    } else {
+        format!("{ms:.2} ms")
+    }
+}
+
+/// Poles as MODEL.md writes them: reals and conjugate pairs, with a true minus sign.
+fn poles(list: &serde_json::Value) -> String {
+    let p: Vec<(f64, f64)> = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|z| (z[0].as_f64().unwrap(), z[1].as_f64().unwrap()))
+        .collect();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < p.len() {
+        let (re, im) = p[i];
+        if im.abs() > 1e-9 && i + 1 < p.len() && (p[i + 1].1 + im).abs() < 1e-9 {
+            out.push(format!("{re:.2} ± {:.2}i", im.abs()));
+            i += 2;
+        } else {
+            out.push(format!("{re:.2}"));
+            i += 1;
+        }
+    }
+    out.join("; ").replace('-', "−")
+}
+
+#[test]
+fn model_md_ems_poles_are_what_params_prints() {
+    let mut cells: Vec<Vec<String>> = vec![Vec::new(); 4];
+    for vehicle in ["mg1", "mg2"] {
+        let o = maglev_tests::plant()
+            .args(["params", "--model", "ems", "--vehicle", vehicle, "--json"])
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        let p: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let loops = &p["levitation_poles"];
+        let binding = |k: &str| {
+            let (h, q) = (
+                loops["heave"][k].as_f64().unwrap(),
+                loops["pitch"][k].as_f64().unwrap(),
+            );
+            if h <= q {
+                "heave"
+            } else {
+                "pitch"
+            }
+        };
+        for mode in ["heave", "pitch"] {
+            let l = &loops[mode];
+            let bold = |s: String| {
+                if binding("delay_margin_s") == mode {
+                    format!("**{s}**")
+                } else {
+                    s
+                }
+            };
+            cells[0].push(poles(&l["sampled_s"]));
+            cells[1].push(bold(ms3(l["delay_margin_s"].as_f64().unwrap())));
+            cells[2].push(format!(
+                "{:.1}° ({:.0} rad/s)",
+                l["phase_margin_deg"].as_f64().unwrap(),
+                l["crossover_rad_per_s"].as_f64().unwrap()
+            ));
+            cells[3].push(ms3(l["max_stable_period_s"].as_f64().unwrap()));
+        }
+    }
+    let mut t = String::from(
+        "| | MG-1 heave | MG-1 pitch | MG-2 heave | MG-2 pitch |\n| --- | --- | --- | --- | --- |\n",
+    );
+    for (name, row) in [
+        "sampled poles s (1/s)",
+        "delay margin",
+        "phase margin (at)",
+        "longest stable period, gains fixed",
+    ]
+    .iter()
+    .zip(&cells)
+    {
+        t += &format!("| {name} | {} |\n", row.join(" | "));
+    }
+    let doc = std::fs::read_to_string(root().join("docs/MODEL.md")).unwrap();
+    assert!(
+        embedded(&doc, "ems poles") == t,
+        "docs/MODEL.md §7.4's table should be (from params --model ems --json):\n{t}"
+    );
+}
