@@ -45,20 +45,25 @@ struct Cli {
     /// Also write the results as JSON to FILE (and the tables as Markdown beside it, FILE.md).
     #[arg(long, global = true, value_name = "FILE")]
     json: Option<PathBuf>,
-    /// Where the SVG plots go.
-    #[arg(
-        long,
-        global = true,
-        value_name = "DIR",
-        default_value = "bench-results"
-    )]
-    plots: PathBuf,
+    /// Where the SVG plots go. [default: beside --json FILE; without either, none is written,
+    /// so a run never touches bench-results/ unless asked to]
+    #[arg(long, global = true, value_name = "DIR")]
+    plots: Option<PathBuf>,
     /// Interleaved rounds of the latency and pacing runs. [default: 5 latency, 2 pacing; quick 2, 1]
     #[arg(long, global = true)]
     rounds: Option<usize>,
     /// Seconds per variant per round. [default: 3; quick 1]
     #[arg(long, global = true)]
     seconds: Option<f64>,
+}
+
+/// Where the plots go: `--plots`, or beside `--json FILE`, or nowhere.
+fn plot_dir(cli: &Cli) -> Option<PathBuf> {
+    cli.plots.clone().or_else(|| {
+        cli.json
+            .as_ref()
+            .map(|j| j.parent().map_or_else(PathBuf::new, Path::to_path_buf))
+    })
 }
 
 #[derive(Debug, Subcommand)]
@@ -194,17 +199,26 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
             format!("{:.0} %", 100.0 * f.max_rel_dev),
         ]);
     }
-    std::fs::create_dir_all(&cli.plots)?;
-    let svg = cli.plots.join("step_cost.svg");
-    plots::step_cost_svg(&paper, &svg)
-        .with_context(|| format!("cannot write {}", svg.display()))?;
+    let svg = match plot_dir(cli) {
+        Some(dir) => {
+            std::fs::create_dir_all(&dir)?;
+            let svg = dir.join("step_cost.svg");
+            plots::step_cost_svg(&paper, &svg)
+                .with_context(|| format!("cannot write {}", svg.display()))?;
+            Some(svg.display().to_string())
+        }
+        None => {
+            eprintln!("maglev-bench: no plot written (give --json FILE or --plots DIR)");
+            None
+        }
+    };
     out.section(
         "Plant step cost",
         &format!(
             "{}\n(window from {:.0} % of the crossing, {steps} steps per case; rate: the loop rate at which the step takes half the period; plot: {})\n\nLinear fit of the mean against modes × spans, per K:\n\n{}",
             t.render(),
             100.0 * results[0].window_start,
-            svg.display(),
+            svg.as_deref().unwrap_or("none written"),
             ft.render()
         ),
     );
@@ -247,10 +261,7 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
     out.json.insert("plant_step_ns".into(), map.into());
     out.json
         .insert("step_linearity".into(), serde_json::to_value(&fits)?);
-    out.json.insert(
-        "plots".into(),
-        json!({"step_cost": svg.display().to_string()}),
-    );
+    out.json.insert("plots".into(), json!({ "step_cost": svg }));
     Ok(())
 }
 

@@ -42,7 +42,7 @@ fn overrun_message(period_us: f64, deadline_us: Option<f64>, budget_us: f64) -> 
         None => format!("a period of {period_us:.1} µs"),
     };
     format!(
-        "{asked} for the plant's own work, measured at start-up at {budget_us:.1} µs a period (twice the step's p99, plus the observation and the publish): every period would overrun. Use a longer --period-us, an earlier --deadline-us, fewer --spans or --modes, or --allow-overrun to run it anyway"
+        "{asked} for the plant's own work, measured at start-up at {budget_us:.1} µs a period (twice the p99 of the step with its observation, plus the publish): every period would overrun. Use a longer --period-us, an earlier --deadline-us, fewer --spans or --modes, or --allow-overrun to run it anyway"
     )
 }
 

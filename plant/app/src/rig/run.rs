@@ -57,12 +57,14 @@ const LAST_INSTANT: f64 = 1.0 - 1e-9;
 /// The plant's own budget per period with `--no-physics` (ns).
 const NO_PHYSICS_BUDGET_NS: u64 = 5_000;
 
-/// Times a few hundred steps of the same model to set the default deadline.
+/// Times a few hundred periods of the plant's own work on the same model — the step and the
+/// observation with its time-history row, as the loop does them — to set the default deadline.
 fn step_budget_ns(model: &Model) -> Result<u64, RigError> {
     // The physics alone: the run's faults are the rig's business, not the probe's.
     let mut probe_model = model.clone();
     probe_model.scenario.faults.clear();
     let mut probe = ClosedLoop::new(probe_model)?;
+    let mut observer = Observer::new(probe.sim(), Some(1));
     let mut costs = Vec::with_capacity(300);
     for _ in 0..300 {
         if probe.finished() {
@@ -71,11 +73,12 @@ fn step_budget_ns(model: &Model) -> Result<u64, RigError> {
         probe.control();
         let t0 = monotonic_ns();
         probe.step();
+        std::hint::black_box(observer.observe(probe.sim()));
         costs.push(monotonic_ns() - t0);
     }
     costs.sort_unstable();
     let p99 = costs.get(costs.len() * 99 / 100).copied().unwrap_or(10_000);
-    // Twice the p99 plus the observation and the publish: 10 µs at the least.
+    // Twice the p99 plus the publish and the bookkeeping: 10 µs at the least.
     Ok((2 * p99 + 5_000).max(10_000))
 }
 

@@ -1,0 +1,35 @@
+//! Where maglev-bench writes: its JSON, the Markdown tables beside it, and the plot beside it
+//! too — never into bench-results/ unless asked.
+
+use std::process::Command;
+
+#[test]
+fn json_elsewhere_puts_everything_beside_it_and_leaves_bench_results_alone() {
+    let dir = std::env::temp_dir().join(format!("bench-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let committed = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../bench-results");
+    let before = std::fs::metadata(committed.join("step_cost.svg"))
+        .and_then(|m| m.modified())
+        .ok();
+    let o = Command::new(env!("CARGO_BIN_EXE_maglev-bench"))
+        .args(["step", "--quick", "--json"])
+        .arg(dir.join("x.json"))
+        .current_dir(committed.parent().unwrap())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["x.json", "x.md", "step_cost.svg"] {
+        assert!(dir.join(f).is_file(), "{f} not beside the JSON");
+    }
+    let after = std::fs::metadata(committed.join("step_cost.svg"))
+        .and_then(|m| m.modified())
+        .ok();
+    assert_eq!(before, after, "bench-results/step_cost.svg was rewritten");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("x.json")).unwrap()).unwrap();
+    assert!(json["plots"]["step_cost"]
+        .as_str()
+        .unwrap()
+        .ends_with("step_cost.svg"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
