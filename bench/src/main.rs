@@ -158,10 +158,21 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
     let late = if cli.quick { 0.0 } else { 0.75 };
     let results = step_cost::measure(&cases, steps, 500, late)?;
     let mut t = report::Table::new(&[
-        "model", "K", "modes", "spans", "mean µs", "p50 µs", "p99 µs", "max µs", "law µs",
+        "model",
+        "K",
+        "modes",
+        "spans",
+        "mean µs",
+        "p50 µs",
+        "p99 µs",
+        "max µs",
+        "law µs",
         "rate kHz",
+        "period work p50 µs",
+        "p99 µs",
     ]);
     let mut map = Map::new();
+    let mut work = Map::new();
     for r in &results {
         t.row(vec![
             r.case.model.name().to_string(),
@@ -174,8 +185,18 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
             format!("{:.1}", r.max_ns as f64 / 1e3),
             format!("{:.3}", r.law_mean_ns / 1e3),
             format!("{:.1}", r.rate_limit_hz / 1e3),
+            format!("{:.2}", r.period_work.p50_ns as f64 / 1e3),
+            format!("{:.2}", r.period_work.p99_ns as f64 / 1e3),
         ]);
         map.insert(r.case.key(), serde_json::to_value(r)?);
+        let key = format!(
+            "{}/{}/{}/{}",
+            r.case.model.name(),
+            r.case.magnets,
+            r.case.modes,
+            r.case.spans
+        );
+        work.insert(key, serde_json::to_value(r.period_work)?);
     }
     let paper: Vec<_> = results
         .iter()
@@ -259,6 +280,7 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
         worst >= 0.98,
     );
     out.json.insert("plant_step_ns".into(), map.into());
+    out.json.insert("plant_period_work_ns".into(), work.into());
     out.json
         .insert("step_linearity".into(), serde_json::to_value(&fits)?);
     out.json.insert("plots".into(), json!({ "step_cost": svg }));

@@ -1,4 +1,6 @@
-//! Cost of one plant step (`Simulation::step`) as the model grows, and the loop rate it allows.
+//! Cost of one plant step (`Simulation::step`) as the model grows, and the loop rate it allows;
+//! beside it the whole per-period work of the plant as the real-time loop does it: the step, the
+//! observation and its time-history row formatted (into a sink, as the spool would take it).
 //!
 //! Each case runs the real crossing (MG-2 by default, seismic input and irregularity on, control
 //! law in the loop) and times every step with the monotonic clock; the law's own cost is timed
@@ -6,6 +8,8 @@
 
 use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
+use maglev_plant::observe::Observer;
+use maglev_plant_app::output::timeseries::CsvRows;
 use maglev_shared::params::ModelKind;
 use maglev_shared::scenario::{Scenario, VehicleKind};
 use serde::Serialize;
@@ -45,12 +49,36 @@ pub struct StepCost {
     pub law_mean_ns: f64,
     /// Highest loop rate at which the step alone takes at most half the period (Hz).
     pub rate_limit_hz: f64,
+    /// The whole per-period work: step, observation, time-history row.
+    pub period_work: Percentiles,
+}
+
+/// `plant_period_work_ns` of one case.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Percentiles {
+    pub p50_ns: u64,
+    pub p99_ns: u64,
+    pub mean_ns: f64,
+}
+
+fn percentiles(v: &mut [u64]) -> Percentiles {
+    let n = v.len();
+    let mean_ns = v.iter().sum::<u64>() as f64 / n as f64;
+    v.sort_unstable();
+    Percentiles {
+        p50_ns: v[(n - 1) / 2],
+        p99_ns: v[((n - 1) as f64 * 0.99) as usize],
+        mean_ns,
+    }
 }
 
 struct Runner {
     case: Case,
     lp: ClosedLoop,
+    observer: Observer,
+    rows: CsvRows<std::io::Sink>,
     step_ns: Vec<u64>,
+    work_ns: Vec<u64>,
     law_ns: u64,
     window_start: f64,
 }
@@ -65,10 +93,16 @@ impl Runner {
             spans: case.spans,
             ..Scenario::default()
         };
+        let lp = ClosedLoop::new(Model::build(&scenario)?)?;
+        let observer = Observer::new(lp.sim(), Some(1));
+        let rows = CsvRows::new(std::io::sink(), observer.record_spans())?;
         Ok(Self {
             case,
-            lp: ClosedLoop::new(Model::build(&scenario)?)?,
+            lp,
+            observer,
+            rows,
             step_ns: Vec::new(),
+            work_ns: Vec::new(),
             law_ns: 0,
             window_start: 0.0,
         })
@@ -80,6 +114,7 @@ impl Runner {
             if self.lp.finished() {
                 *self = Runner {
                     step_ns: std::mem::take(&mut self.step_ns),
+                    work_ns: std::mem::take(&mut self.work_ns),
                     law_ns: self.law_ns,
                     window_start: self.window_start,
                     ..Runner::new(self.case)?
@@ -90,8 +125,13 @@ impl Runner {
             let t1 = Instant::now();
             self.lp.step();
             let t2 = Instant::now();
+            if let Some(row) = self.observer.observe(self.lp.sim()) {
+                self.rows.write(row)?;
+            }
+            let t3 = Instant::now();
             self.law_ns += (t1 - t0).as_nanos() as u64;
             self.step_ns.push((t2 - t1).as_nanos() as u64);
+            self.work_ns.push((t3 - t1).as_nanos() as u64);
         }
         Ok(())
     }
@@ -111,6 +151,7 @@ impl Runner {
             max_ns: self.step_ns[n - 1],
             law_mean_ns: self.law_ns as f64 / n as f64,
             rate_limit_hz: 0.5e9 / mean,
+            period_work: percentiles(&mut self.work_ns),
         }
     }
 }
@@ -134,6 +175,7 @@ pub fn measure(
             ((late * total) as usize).clamp(2000, (total as usize).saturating_sub(steps).max(2000));
         r.run(warm)?;
         r.step_ns.clear();
+        r.work_ns.clear();
         r.law_ns = 0;
         r.window_start = warm as f64 / total;
     }

@@ -31,5 +31,14 @@ fn json_elsewhere_puts_everything_beside_it_and_leaves_bench_results_alone() {
         .as_str()
         .unwrap()
         .ends_with("step_cost.svg"));
+    // The whole per-period work beside the bare step, for both models at MG-2/20 modes/80 spans.
+    for key in ["paper/16/20/80", "ems/16/20/80"] {
+        let w = &json["plant_period_work_ns"][key];
+        for f in ["p50_ns", "p99_ns", "mean_ns"] {
+            assert!(w[f].as_f64().is_some_and(|v| v > 0.0), "{key} {f}: {w}");
+        }
+        let step = &json["plant_step_ns"][key.trim_start_matches("paper/")];
+        assert!(step["p50_ns"].as_f64().is_some(), "{key}: {step}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
