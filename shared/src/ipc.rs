@@ -324,6 +324,12 @@ pub fn publisher_count<S: Service, T: Debug + ZeroCopySend>(f: &PubSubFactory<S,
     f.dynamic_config().number_of_publishers()
 }
 
+/// How many subscribers a channel has now (every process's).
+pub fn subscriber_count<S: Service, T: Debug + ZeroCopySend>(f: &PubSubFactory<S, T>) -> usize {
+    use iceoryx2::service::port_factory::PortFactory;
+    f.dynamic_config().number_of_subscribers()
+}
+
 /// A sample still in shared memory (read in place).
 pub type Sample<S, T> = iceoryx2::sample::Sample<S, T, ()>;
 

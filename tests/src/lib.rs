@@ -220,6 +220,32 @@ pub fn partial_dir(out: &Path) -> Option<PathBuf> {
         .map(|e| e.path())
 }
 
+/// Every file of a directory, by name, with its contents.
+pub fn files_of(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// The timeline entry of `report.json` for the fault `injected` (as the plant writes it).
+pub fn fault_record<'a>(report: &'a serde_json::Value, injected: &str) -> &'a serde_json::Value {
+    report["faults"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["injected"] == injected)
+        .unwrap_or_else(|| panic!("no timeline entry for {injected}: {}", report["faults"]))
+}
+
 /// A unique run id for a test.
 pub fn run_id(tag: &str) -> String {
     format!("t{}-{tag}", std::process::id() % 100_000)

@@ -54,20 +54,11 @@ fn run_faults(
     (r, out)
 }
 
-fn fault<'a>(r: &'a Value, injected: &str) -> &'a Value {
-    r["faults"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|f| f["injected"] == injected)
-        .unwrap_or_else(|| panic!("no timeline entry for {injected}: {}", r["faults"]))
-}
-
 #[test]
 fn a_killed_controller_is_detected_within_two_periods_and_the_backup_law_takes_over() {
     let _serial = serial();
     let (r, out) = run_faults("kill", &["kill@1"], &[], &[5]);
-    let f = fault(&r, "kill@1");
+    let f = fault_record(&r, "kill@1");
     assert_eq!(f["kind"], "controller_lost");
     assert!(f["detection_periods"].as_u64().unwrap() <= 2, "{f}");
     assert!(
@@ -92,8 +83,8 @@ fn a_killed_controller_is_detected_within_two_periods_and_the_backup_law_takes_o
 fn a_restarted_controller_attaches_mid_run_and_takes_control_back() {
     let _serial = serial();
     let (r, _) = run_faults("restart", &["kill@0.8", "restart@1.2"], &[], &[0]);
-    let kill = fault(&r, "kill@0.8");
-    let restart = fault(&r, "restart@1.2");
+    let kill = fault_record(&r, "kill@0.8");
+    let restart = fault_record(&r, "restart@1.2");
     assert_eq!(restart["kind"], "controller_restart");
     assert_eq!(r["loop"]["controller_restarts"], 1);
     // Recovered on the new controller's first valid command, soon after its start.
@@ -120,7 +111,7 @@ fn a_stalled_controller_is_caught_by_the_deadlines_alone() {
             &["--fault-side", side],
             &[0],
         );
-        let f = fault(&r, "stall@1:100000us");
+        let f = fault_record(&r, "stall@1:100000us");
         assert_eq!(f["kind"], "controller_stalled", "{side}");
         assert_eq!(
             (f["side"].as_str(), f["acted"].as_bool()),
@@ -146,7 +137,7 @@ fn a_fault_that_never_acted_says_so_and_is_not_credited_with_misses() {
     // A drop of probability 1e-4 over ten periods: the seed's draws drop nothing, so whatever
     // the machine misses meanwhile is not the fault's.
     let (r, _) = run_faults("never-acted", &["drop@1-1.01:0.0001"], &[], &[0]);
-    let f = fault(&r, "drop@1-1.01:0.0001");
+    let f = fault_record(&r, "drop@1-1.01:0.0001");
     assert_eq!(f["acted"], false, "{f}");
     assert_eq!(f["events"], 0, "{f}");
     assert_eq!(f["kind"], "undetected", "{f}");
@@ -163,7 +154,7 @@ fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
         &["--allow-contact"],
         &[0, 4],
     );
-    let f = fault(&r, "delay@1-1.2:1500us");
+    let f = fault_record(&r, "delay@1-1.2:1500us");
     assert_eq!(f["kind"], "late_replies");
     let l = &r["loop"];
     assert!(l["late_replies"].as_u64().unwrap() >= 100, "{l}");
@@ -193,7 +184,7 @@ fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
     // A delay well inside the deadline is absorbed: no systematic misses in its 200 periods
     // (a loaded machine may still cause a few of its own).
     let (r, _) = run_faults("small-delay", &["delay@1-1.2:100us-300us"], &[], &[0]);
-    let f = fault(&r, "delay@1-1.2:100us-300us");
+    let f = fault_record(&r, "delay@1-1.2:100us-300us");
     // The plant held back every reply of the window that came (it knows each: a period the
     // machine made the controller miss has none to hold back); few came in late.
     assert!((180..=200).contains(&f["events"].as_u64().unwrap()), "{f}");
@@ -208,7 +199,7 @@ fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
 fn dropped_replies_are_misses_of_about_the_asked_probability() {
     let _serial = serial();
     let (r, _) = run_faults("drop", &["drop@1-1.5:0.5"], &["--allow-contact"], &[0, 4]);
-    let f = fault(&r, "drop@1-1.5:0.5");
+    let f = fault_record(&r, "drop@1-1.5:0.5");
     assert_eq!(f["kind"], "dropped_replies");
     let events = f["events"].as_u64().unwrap();
     assert!(
@@ -221,7 +212,7 @@ fn dropped_replies_are_misses_of_about_the_asked_probability() {
 fn corrupt_commands_are_rejected_and_the_car_is_unharmed() {
     let _serial = serial();
     let (r, _) = run_faults("corrupt", &["corrupt@1-1.1"], &[], &[0]);
-    let f = fault(&r, "corrupt@1-1.1");
+    let f = fault_record(&r, "corrupt@1-1.1");
     assert_eq!(f["kind"], "rejected_commands");
     let rejected = r["loop"]["rejected_commands"].as_u64().unwrap();
     // Every reply of the window is rejected (unless the machine made it late instead).
@@ -235,7 +226,7 @@ fn corrupt_commands_are_rejected_and_the_car_is_unharmed() {
 fn with_zero_voltage_on_loss_the_car_drops_onto_its_skids() {
     let _serial = serial();
     let (r, _) = run_faults("zero", &["kill@1"], &["--on-loss", "zero"], &[3]);
-    let f = fault(&r, "kill@1");
+    let f = fault_record(&r, "kill@1");
     assert_eq!(f["kind"], "controller_lost");
     assert_eq!(f["contact"], true, "{f}");
     let first = r["vehicle"]["first_contact_s"].as_f64().unwrap();

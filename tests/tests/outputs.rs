@@ -18,21 +18,6 @@ fn run_into(out: &Path, duration: &str, extra: &[&str]) -> std::process::Output 
     run_with_watchdog(cmd, LIMIT)
 }
 
-fn files_of(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
-        .unwrap()
-        .flatten()
-        .map(|e| {
-            (
-                e.file_name().to_string_lossy().into_owned(),
-                std::fs::read(e.path()).unwrap(),
-            )
-        })
-        .collect();
-    v.sort();
-    v
-}
-
 #[test]
 fn an_out_holding_a_run_is_refused_a_failed_start_touches_nothing_and_overwrite_replaces_it_whole()
 {

@@ -78,22 +78,6 @@ fn quick_studies_write_every_figure_and_judge_every_claim_for_both_models() {
     assert_eq!(rows, 1 + 2 * 2 * 3 * 3);
 }
 
-/// Every file of a directory, by name.
-fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
-        .unwrap()
-        .flatten()
-        .map(|e| {
-            (
-                e.file_name().to_string_lossy().into_owned(),
-                std::fs::read(e.path()).unwrap(),
-            )
-        })
-        .collect();
-    v.sort();
-    v
-}
-
 #[test]
 fn three_shards_merged_write_exactly_what_one_run_writes() {
     let _serial = serial();
@@ -112,7 +96,7 @@ fn three_shards_merged_write_exactly_what_one_run_writes() {
     cmd.arg("merge").args(&shards).arg("--out").arg(&merged);
     let o = run_with_watchdog(cmd, LIMIT);
     assert!(o.status.success(), "{}", stderr(&o));
-    let (a, b) = (files(&whole), files(&merged));
+    let (a, b) = (files_of(&whole), files_of(&merged));
     assert_eq!(
         a.iter().map(|f| &f.0).collect::<Vec<_>>(),
         b.iter().map(|f| &f.0).collect::<Vec<_>>()

@@ -46,8 +46,8 @@ fn rogue(id: String, stop: Arc<AtomicBool>) -> Mischief {
     // Before the node: a rogue leaves nothing behind either.
     let _leftovers = ipc::Leftovers::<Ipc>::new(&run);
     let node = ipc::node::<Ipc>(&run, "rogue").unwrap();
-    let hello =
-        ipc::publisher(&open::<Hello>(&node, &run, Channel::Hello), Channel::Hello).unwrap();
+    let hello_service = open::<Hello>(&node, &run, Channel::Hello);
+    let hello = ipc::publisher(&hello_service, Channel::Hello).unwrap();
     let state = ipc::subscriber(
         &open::<StateSample>(&node, &run, Channel::State),
         Channel::State,
@@ -68,8 +68,15 @@ fn rogue(id: String, stop: Arc<AtomicBool>) -> Mischief {
         magnets: 2,
         ..ControllerSetup::default()
     };
-    // The plant's subscribers are created right after its services: give it a moment.
-    std::thread::sleep(Duration::from_millis(5));
+    // The plant's subscribers are created right after its services: wait for its Hello one.
+    let started = Instant::now();
+    while ipc::subscriber_count(&hello_service) == 0 {
+        assert!(
+            started.elapsed() < LIMIT,
+            "the plant never subscribed to hello"
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
     let mut wrong_layout = Hello::new(HELLO);
     wrong_layout.layout_hash = LAYOUT_HASH ^ 1;
     let mut false_pid = Hello::new(HELLO);
@@ -314,13 +321,7 @@ fn a_restart_finds_a_free_slot_while_a_rogue_holds_every_other() {
     assert_eq!(held, ipc::MAX_PORTS - 1, "{err}");
     assert_eq!(code, Some(0), "{err}");
     assert_eq!(r["loop"]["controller_restarts"], 1, "{}", r["loop"]);
-    let restart = r["faults"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|f| f["injected"] == "restart@1.3")
-        .cloned()
-        .unwrap();
+    let restart = fault_record(&r, "restart@1.3");
     assert_eq!(restart["kind"], "controller_restart", "{restart}");
 }
 
@@ -328,13 +329,7 @@ fn a_restart_finds_a_free_slot_while_a_rogue_holds_every_other() {
 fn a_restart_blocked_by_a_rogue_is_reported_as_blocked() {
     let _serial = serial();
     let (code, r, _, err) = restart_beside_a_hog("greedy", true);
-    let restart = r["faults"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|f| f["injected"] == "restart@1.3")
-        .cloned()
-        .unwrap();
+    let restart = fault_record(&r, "restart@1.3");
     assert_eq!(restart["kind"], "restart_failed", "{restart}\n{err}");
     assert!(err.contains("exited before it attached"), "{err}");
     assert_eq!(r["loop"]["controller_restarts"], 0);
