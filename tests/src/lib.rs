@@ -246,6 +246,17 @@ pub fn fault_record<'a>(report: &'a serde_json::Value, injected: &str) -> &'a se
         .unwrap_or_else(|| panic!("no timeline entry for {injected}: {}", report["faults"]))
 }
 
+/// Waits until the run writing to `out` has opened its time history (in its partial
+/// directory), then `settle` more for its controller to attach; fails the test after `limit`.
+pub fn wait_until_running(out: &Path, limit: Duration, settle: Duration) {
+    let started = std::time::Instant::now();
+    while !partial_dir(out).is_some_and(|d| d.join("timeseries.csv.partial").exists()) {
+        assert!(started.elapsed() < limit, "the run never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(settle);
+}
+
 /// A unique run id for a test.
 pub fn run_id(tag: &str) -> String {
     format!("t{}-{tag}", std::process::id() % 100_000)

@@ -166,12 +166,7 @@ fn the_exit_status_is_the_verdict() {
     cmd.args(["run", "--spans", "2", "--quiet", "--run-id", &id, "--out"])
         .arg(&out);
     let child = start(cmd);
-    let started = Instant::now();
-    while partial_dir(&out).is_none_or(|d| !d.join("timeseries.csv.partial").exists()) {
-        assert!(started.elapsed() < LIMIT, "the run never started");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(300));
+    wait_until_running(&out, LIMIT, Duration::from_millis(300));
     child.signal(libc::SIGINT);
     let (status, err) = finish(child, LIMIT);
     assert_eq!(status.code(), Some(130), "{err}");
@@ -262,13 +257,8 @@ fn no_run_leaves_a_file_in_dev_shm_or_tmp_iceoryx2() {
     ])
     .arg(&out);
     let victim = start(cmd);
-    let started = Instant::now();
-    while partial_dir(&out).is_none_or(|d| !d.join("timeseries.csv.partial").exists()) {
-        assert!(started.elapsed() < LIMIT, "the run never started");
-        std::thread::sleep(Duration::from_millis(20));
-    }
     // The time history opens before the controller attaches: give it time to.
-    std::thread::sleep(Duration::from_millis(500));
+    wait_until_running(&out, LIMIT, Duration::from_millis(500));
     let controllers: Vec<u32> = processes_with(&format!("--run-id {killed}"))
         .into_iter()
         .filter(|&p| p != victim.pid())

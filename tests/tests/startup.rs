@@ -31,12 +31,7 @@ fn start_long_run(id: &str, out: &std::path::Path) -> Child {
     cmd.args(["run", "--spans", "4", "--quiet", "--run-id", id, "--out"])
         .arg(out);
     let child = start(cmd);
-    let started = Instant::now();
-    while !partial_dir(out).is_some_and(|d| d.join("timeseries.csv.partial").exists()) {
-        assert!(started.elapsed() < LIMIT, "the run never started");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(300));
+    wait_until_running(out, LIMIT, Duration::from_millis(300));
     child
 }
 
