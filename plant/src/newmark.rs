@@ -37,8 +37,21 @@ impl Newmark {
         v + 0.5 * self.dt * (a + a_new)
     }
 
+    /// The part of a unit-mass oscillator's effective load (damping `c` per unit mass) that
+    /// comes from the state at the start of the step.
+    #[inline(always)]
+    pub fn memory(&self, c: f64, q: f64, v: f64, a: f64) -> f64 {
+        self.a0 * q + self.a2 * v + a + c * (self.a1 * q + v)
+    }
+
+    /// Velocity at the end of a step from the new displacement (the first of [`Newmark::rates`]).
+    #[inline(always)]
+    pub fn velocity_from(&self, u: f64, v: f64, u_new: f64) -> f64 {
+        self.a1 * (u_new - u) - v
+    }
+
     /// Velocity and acceleration at the end of a step from the new displacement.
-    #[inline]
+    #[inline(always)]
     pub fn rates(&self, u: f64, v: f64, a: f64, u_new: f64) -> (f64, f64) {
         let du = u_new - u;
         (self.a1 * du - v, self.a0 * du - self.a2 * v - a)
@@ -67,7 +80,7 @@ impl Oscillator {
     /// The part of the effective load that comes from the state at the start of the step.
     #[inline]
     pub fn memory(&self, nm: &Newmark, q: f64, v: f64, a: f64) -> f64 {
-        nm.a0 * q + nm.a2 * v + a + self.c * (nm.a1 * q + v)
+        nm.memory(self.c, q, v, a)
     }
 }
 

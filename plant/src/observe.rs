@@ -142,8 +142,9 @@ impl Observer {
             }
         }
         let g = sim.guideway();
-        for (j, s) in self.spans.iter_mut().enumerate() {
-            let m = g.midspan(j);
+        // The others have no value this step (computed apart, see `finish`, or final).
+        for &j in g.spans_in_view() {
+            let (m, s) = (g.midspan(j), &mut self.spans[j]);
             s.uz_mid_max = s.uz_mid_max.max(m.uz.abs());
             s.az_mid_max = s.az_mid_max.max(m.az.abs());
             s.uy_mid_max = s.uy_mid_max.max(m.uy.abs());
@@ -207,11 +208,22 @@ impl Observer {
         if magnet_periods > 0 {
             vehicle.saturated_fraction = self.saturated_total as f64 / magnet_periods as f64;
         }
+        // What the loop did not step: the spans' lateral motion before the car and after it.
+        let m = sim.model();
+        let deferred = sim
+            .guideway()
+            .deferred_peaks(&m.ground, m.scenario.wave_speed);
         let spans = self
             .spans
             .into_iter()
+            .zip(deferred)
             .enumerate()
-            .map(|(j, s)| ((j + 1).to_string(), s))
+            .map(|(j, (mut s, d))| {
+                s.uy_mid_max = s.uy_mid_max.max(d.uy);
+                s.uy_rel_mid_max = s.uy_rel_mid_max.max(d.uy_rel);
+                s.ay_mid_max = s.ay_mid_max.max(d.ay);
+                ((j + 1).to_string(), s)
+            })
             .collect();
         Summary {
             vehicle,

@@ -18,7 +18,7 @@
 //! and the lateral force and yaw moment are held at their time-weighted mean.
 
 use crate::car::{CarLoads, CarState, LATERAL, PITCH, VERTICAL, YAW};
-use crate::guideway::{Direction, Guideway, Stations};
+use crate::guideway::{Direction, Guideway, RailMotion, Stations};
 use crate::magnet::{MagnetForce, MagnetModel};
 use crate::model::Model;
 use crate::newmark::Newmark;
@@ -82,6 +82,9 @@ pub struct Simulation {
     trial: Vec<MagnetState>,
     rail_force_z: Vec<f64>,
     rail_force_y: Vec<f64>,
+    /// The rail's motion under each magnet, vertical and lateral.
+    rail_z: Vec<RailMotion>,
+    rail_y: Vec<RailMotion>,
     /// (r, ṙ) of the vertical and the lateral (alignment) profile under each magnet.
     irregularity: Vec<(f64, f64)>,
     alignment: Vec<(f64, f64)>,
@@ -101,12 +104,15 @@ impl Simulation {
             VehicleKind::None => 0,
             _ => model.vehicle.magnets,
         };
-        let guideway = Guideway::new(
+        let mut guideway = Guideway::new(
             model.guideway,
             model.scenario.modes,
             nm,
             model.scenario.rigid_guideway,
         );
+        for &j in &model.scenario.record_spans {
+            guideway.watch(j.wrapping_sub(1));
+        }
         let v = &model.vehicle;
         let offsets: Vec<f64> = (0..k).map(|i| v.magnet_offset_m(i)).collect();
         let shares =
@@ -140,6 +146,8 @@ impl Simulation {
             trial: vec![nominal; k],
             rail_force_z: vec![0.0; k],
             rail_force_y: vec![0.0; k],
+            rail_z: vec![RailMotion::default(); k],
+            rail_y: vec![RailMotion::default(); k],
             irregularity: vec![(0.0, 0.0); k],
             alignment: vec![(0.0, 0.0); k],
             control_shares: shares,
@@ -149,7 +157,37 @@ impl Simulation {
             model,
         };
         sim.place(0.0);
+        // Without a car every span is read alike (the guideway studies): none is put apart.
+        if k > 0 {
+            let entry = sim.entry_steps();
+            let m = &sim.model;
+            sim.guideway
+                .prepare(&m.ground, m.scenario.wave_speed, &entry, m.steps);
+        }
         sim
+    }
+
+    /// For every span, the first step at whose end a magnet stands on it (`u64::MAX` if none
+    /// within the run): the car's path is known in advance.
+    fn entry_steps(&self) -> Vec<u64> {
+        let g = &self.model.guideway;
+        let mut entry = vec![u64::MAX; g.spans];
+        let mut left = g.spans;
+        for k in 1..=self.model.steps {
+            let t = k as f64 * self.model.dt_s;
+            for i in 0..self.offsets.len() {
+                if let Some(j) = Stations::span_of(g, self.model.magnet_x(i, t)) {
+                    if entry[j] == u64::MAX {
+                        entry[j] = k;
+                        left -= 1;
+                    }
+                }
+            }
+            if left == 0 {
+                break;
+            }
+        }
+        entry
     }
 
     pub fn model(&self) -> &Model {
@@ -158,6 +196,11 @@ impl Simulation {
 
     pub fn guideway(&self) -> &Guideway {
         &self.guideway
+    }
+
+    /// The guideway, for the checks that its shortcuts change nothing.
+    pub fn guideway_mut(&mut self) -> &mut Guideway {
+        &mut self.guideway
     }
 
     pub fn car(&self) -> &CarState {
@@ -230,8 +273,12 @@ impl Simulation {
         let k = self.offsets.len();
         self.stations
             .place(&model.guideway, (0..k).map(|i| model.magnet_x(i, t)));
-        self.guideway
-            .set_support_motion(&model.ground, model.scenario.wave_speed, t);
+        self.guideway.set_support_motion(
+            &model.ground,
+            model.scenario.wave_speed,
+            t,
+            &self.stations,
+        );
         let v = model.speed_m_per_s;
         for (i, (r, a)) in self
             .irregularity
@@ -394,18 +441,17 @@ impl Simulation {
             self.guideway
                 .apply_forces(Direction::Lateral, &self.stations, &self.rail_force_y);
             // Gaps, coils and the forces they give.
+            self.guideway
+                .rails(Direction::Vertical, &self.stations, speed, &mut self.rail_z);
+            self.guideway
+                .rails(Direction::Lateral, &self.stations, speed, &mut self.rail_y);
             let mut unbalance_sq = 0.0;
             #[allow(clippy::needless_range_loop)] // i indexes five parallel arrays
             for i in 0..k {
                 let d = self.offsets[i];
                 let (lat, vert) = car_new.point_disp(d);
                 let (lat_v, vert_v) = car_new.point_vel(d);
-                let rz = self
-                    .guideway
-                    .rail_at(Direction::Vertical, &self.stations, i, speed);
-                let ry = self
-                    .guideway
-                    .rail_at(Direction::Lateral, &self.stations, i, speed);
+                let (rz, ry) = (self.rail_z[i], self.rail_y[i]);
                 let (r, r_rate) = self.irregularity[i];
                 let (a, a_rate) = self.alignment[i];
                 let mm = &self.magnet_model;

@@ -182,3 +182,53 @@ fn uniform_support_motion_is_rigid_translation_plus_the_inertial_part() {
         "inertial part departs from quasi-static by {worst_inertial} of {peak_quasi}"
     );
 }
+
+/// The guideway's shortcuts — spans behind the car retired vertically once their free vibration
+/// can no longer reach their peaks, the lateral motion of spans the car is not on computed apart
+/// from the loop, the AVX2 kernels — give the summary and every recorded value of the plain
+/// computation to the bit, for both models; and they did act (the check is not vacuous).
+#[test]
+fn shortcuts_change_nothing_to_the_bit() {
+    use maglev_plant::closed_loop::ClosedLoop;
+    use maglev_plant::guideway::Isa;
+    use maglev_plant::observe::Observer;
+    use maglev_shared::params::ModelKind;
+    for model in [ModelKind::Paper, ModelKind::Ems] {
+        let s = Scenario {
+            model,
+            vehicle: VehicleKind::Mg2,
+            spans: 12,
+            record_spans: vec![1, 7],
+            ..Scenario::default()
+        };
+        let run = |plain: bool| {
+            let mut lp = ClosedLoop::new(Model::build(&s).unwrap()).unwrap();
+            if plain {
+                let g = lp.sim_mut().guideway_mut();
+                g.keep_every_span();
+                g.use_isa(Isa::Baseline);
+            }
+            let mut obs = Observer::new(lp.sim(), Some(1));
+            let (mut rows, mut apart, mut retired) = (Vec::new(), 0, 0);
+            obs.observe(lp.sim());
+            while !lp.finished() {
+                lp.period();
+                if let Some(r) = obs.observe(lp.sim()) {
+                    rows.push(format!("{r:?}"));
+                }
+                let g = lp.sim().guideway();
+                apart = apart.max(g.spans_apart());
+                retired = retired.max(g.retired_spans());
+            }
+            let summary = serde_json::to_string(&obs.finish(lp.sim())).unwrap();
+            (summary, rows, apart, retired)
+        };
+        let (fast, plain) = (run(false), run(true));
+        assert_eq!(fast.0, plain.0, "{model:?}: summaries differ");
+        assert!(fast.1 == plain.1, "{model:?}: time-history rows differ");
+        assert_eq!((plain.2, plain.3), (0, 0));
+        // Spans 1 and 7 are watched: the 10 others computed apart at some point, most retired.
+        assert_eq!(fast.2, 10, "{model:?}: spans computed apart");
+        assert!(fast.3 >= 8, "{model:?}: {} spans retired", fast.3);
+    }
+}
