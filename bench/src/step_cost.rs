@@ -1,6 +1,7 @@
 //! Cost of one plant step (`Simulation::step`) as the model grows, and the loop rate it allows;
 //! beside it the whole per-period work of the plant as the real-time loop does it: the step, the
-//! observation and its time-history row formatted (into a sink, as the spool would take it).
+//! observation and its time-history row copied into the spool (whose writer thread formats it,
+//! into a sink here).
 //!
 //! Each case runs the real crossing (MG-2 by default, seismic input and irregularity on, control
 //! law in the loop) and times every step with the monotonic clock; the law's own cost is timed
@@ -9,7 +10,9 @@
 use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
 use maglev_plant::observe::Observer;
-use maglev_plant_app::output::timeseries::CsvRows;
+use maglev_plant::observe::TimeRow;
+use maglev_plant_app::output::timeseries::CsvWords;
+use maglev_plant_app::rig::spool::Spool;
 use maglev_shared::params::ModelKind;
 use maglev_shared::scenario::{Scenario, VehicleKind};
 use serde::Serialize;
@@ -76,7 +79,7 @@ struct Runner {
     case: Case,
     lp: ClosedLoop,
     observer: Observer,
-    rows: CsvRows<std::io::Sink>,
+    rows: Spool<CsvWords<std::io::Sink>>,
     step_ns: Vec<u64>,
     work_ns: Vec<u64>,
     law_ns: u64,
@@ -95,7 +98,9 @@ impl Runner {
         };
         let lp = ClosedLoop::new(Model::build(&scenario)?)?;
         let observer = Observer::new(lp.sim(), Some(1));
-        let rows = CsvRows::new(std::io::sink(), observer.record_spans())?;
+        let spans = observer.record_spans();
+        let csv = CsvWords::new(std::io::sink(), spans)?;
+        let rows = Spool::new(csv, TimeRow::word_count(spans.len()))?;
         Ok(Self {
             case,
             lp,
@@ -126,7 +131,7 @@ impl Runner {
             self.lp.step();
             let t2 = Instant::now();
             if let Some(row) = self.observer.observe(self.lp.sim()) {
-                self.rows.write(row)?;
+                self.rows.push(row)?;
             }
             let t3 = Instant::now();
             self.law_ns += (t1 - t0).as_nanos() as u64;

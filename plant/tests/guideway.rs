@@ -190,7 +190,6 @@ fn uniform_support_motion_is_rigid_translation_plus_the_inertial_part() {
 #[test]
 fn shortcuts_change_nothing_to_the_bit() {
     use maglev_plant::closed_loop::ClosedLoop;
-    use maglev_plant::guideway::Isa;
     use maglev_plant::observe::Observer;
     use maglev_shared::params::ModelKind;
     for model in [ModelKind::Paper, ModelKind::Ems] {
@@ -206,7 +205,7 @@ fn shortcuts_change_nothing_to_the_bit() {
             if plain {
                 let g = lp.sim_mut().guideway_mut();
                 g.keep_every_span();
-                g.use_isa(Isa::Baseline);
+                g.use_baseline_isa();
             }
             let mut obs = Observer::new(lp.sim(), Some(1));
             let (mut rows, mut apart, mut retired) = (Vec::new(), 0, 0);

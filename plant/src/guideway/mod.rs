@@ -17,6 +17,7 @@ mod stations;
 
 pub use modal::Isa;
 pub use stations::Stations;
+use stations::LANES;
 
 use crate::excitation::ground_motion::{GroundMotion, GroundSample};
 use crate::newmark::Newmark;
@@ -24,9 +25,6 @@ use maglev_shared::params::GuidewayParams;
 use maglev_shared::scenario::WaveSpeed;
 use modal::ModalSet;
 use std::f64::consts::PI;
-
-/// The most points (magnets) a guideway carries.
-const MAX_POINTS: usize = maglev_shared::params::MAX_MAGNETS;
 
 /// Bending direction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -372,9 +370,9 @@ impl Guideway {
         self.lateral.iter().filter(|&&l| l != Lateral::Live).count()
     }
 
-    /// Runs the kernels with `isa` (for the check that every instruction set agrees).
-    pub fn use_isa(&mut self, isa: Isa) {
-        self.isa = isa;
+    /// Runs the kernels with the baseline instruction set (for the check that every one agrees).
+    pub fn use_baseline_isa(&mut self) {
+        self.isa = Isa::baseline();
     }
 
     /// Spans no longer stepped vertically (their maxima are final).
@@ -482,20 +480,20 @@ impl Guideway {
             Direction::Vertical => &mut self.vert,
             Direction::Lateral => &mut self.lat,
         };
-        for (slot, &j) in stations.loaded.iter().enumerate() {
-            let block = set.block(j);
-            let q_new = &mut set.q_new[block];
-            q_new.copy_from_slice(&set.q_free[slot * modes..(slot + 1) * modes]);
-            for (p, &f) in force_n.iter().enumerate() {
-                if stations.span[p] != Some(j) {
-                    continue;
-                }
-                let fs = f * scale;
-                for ((q, s), ik) in q_new.iter_mut().zip(stations.shape(p)).zip(&set.inv_k_eff) {
-                    *q += fs * s * ik;
+        self.isa.run(|| {
+            for (slot, &j) in stations.loaded.iter().enumerate() {
+                let block = set.block(j);
+                let q_new = &mut set.q_new[block];
+                q_new.copy_from_slice(&set.q_free[slot * modes..(slot + 1) * modes]);
+                for p in stations.on_span(j) {
+                    let fs = force_n[p] * scale;
+                    for ((q, s), ik) in q_new.iter_mut().zip(stations.shape(p)).zip(&set.inv_k_eff)
+                    {
+                        *q += fs * s * ik;
+                    }
                 }
             }
-        }
+        });
     }
 
     /// Rail displacement and its rate along the points moving at `speed`, at the end of the
@@ -522,36 +520,35 @@ impl Guideway {
             return;
         }
         let set = self.set(dir);
-        // Σ_n over the modes for every point of a span at once: each point's sums in the order
-        // of the modes, the points side by side.
-        let (mut u, mut ut, mut ux) = ([0.0; MAX_POINTS], [0.0; MAX_POINTS], [0.0; MAX_POINTS]);
-        for &j in &stations.loaded {
-            let points = stations.on_span(j);
-            let b = set.block(j);
-            let (q_new, q, v) = (&set.q_new[b.clone()], &set.q[b.clone()], &set.v[b]);
-            let (u, ut, ux) = (
-                &mut u[points.clone()],
-                &mut ut[points.clone()],
-                &mut ux[points.clone()],
-            );
-            for n in 0..self.modes {
-                let (sin, dsin) = stations.shapes_of_mode(n);
-                let (sin, dsin) = (&sin[points.clone()], &dsin[points.clone()]);
-                // Modal velocity at the end of the step from the Newmark rule.
-                let (qn, vn) = (q_new[n], self.nm.velocity_from(q[n], v[n], q_new[n]));
-                for i in 0..u.len() {
-                    u[i] += qn * sin[i];
-                    ux[i] += qn * dsin[i];
-                    ut[i] += vn * sin[i];
+        let nm = self.nm;
+        // Σ_n over the modes for the points of a span, LANES points at once: each point's sums
+        // in the order of the modes, the points side by side in registers.
+        self.isa.run(|| {
+            for &j in &stations.loaded {
+                let points = stations.on_span(j);
+                let b = set.block(j);
+                let (q_new, q, v) = (&set.q_new[b.clone()], &set.q[b.clone()], &set.v[b]);
+                for start in points.clone().step_by(LANES) {
+                    let (mut u, mut ut, mut ux) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+                    for n in 0..self.modes {
+                        let (sin, dsin) = stations.shapes_of_mode(n);
+                        let (sin, dsin) = (&sin[start..start + LANES], &dsin[start..start + LANES]);
+                        // Modal velocity at the end of the step from the Newmark rule.
+                        let (qn, vn) = (q_new[n], nm.velocity_from(q[n], v[n], q_new[n]));
+                        for i in 0..LANES {
+                            u[i] += qn * sin[i];
+                            ux[i] += qn * dsin[i];
+                            ut[i] += vn * sin[i];
+                        }
+                    }
+                    for i in 0..LANES.min(points.end - start) {
+                        let m = &mut out[start + i];
+                        m.disp_m += u[i];
+                        m.rate_m_per_s += ut[i] + speed * ux[i];
+                    }
                 }
             }
-        }
-        for p in 0..stations.len() {
-            if stations.span[p].is_some() {
-                out[p].disp_m += u[p];
-                out[p].rate_m_per_s += ut[p] + speed * ux[p];
-            }
-        }
+        });
     }
 
     /// Stage 3: rates and state at the end of the step of the loaded spans (the others were

@@ -7,9 +7,13 @@
 
 use crate::newmark::Newmark;
 
-/// The instruction set the kernels run with.
+/// The instruction set the kernels run with: only [`Isa::detect`] ever chooses more than the
+/// baseline, so no safe code can run AVX2 on a CPU without it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Isa {
+pub struct Isa(Kind);
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
     Baseline,
     #[cfg(target_arch = "x86_64")]
     Avx2,
@@ -20,10 +24,32 @@ impl Isa {
     pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
-            return Isa::Avx2;
+            return Isa(Kind::Avx2);
         }
-        Isa::Baseline
+        Isa(Kind::Baseline)
     }
+
+    /// The target's baseline (SSE2 on x86-64).
+    pub fn baseline() -> Self {
+        Isa(Kind::Baseline)
+    }
+
+    /// Runs `f` compiled for this instruction set (inlined into a function compiled with it).
+    #[inline(always)]
+    pub fn run<R>(self, f: impl FnOnce() -> R) -> R {
+        match self.0 {
+            // SAFETY: `Kind::Avx2` is only ever chosen by `Isa::detect`, on a CPU with AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Kind::Avx2 => unsafe { with_avx2(f) },
+            Kind::Baseline => f(),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
 }
 
 /// The modal coordinates of one direction, indexed `span * modes + (n − 1)`.
@@ -86,12 +112,7 @@ impl ModalSet {
         let b = self.block(span);
         let (q, v, a) = (&self.q[b.clone()], &self.v[b.clone()], &self.a[b.clone()]);
         let q_new = &mut self.q_new[b];
-        match isa {
-            // SAFETY: `Isa::Avx2` is only ever chosen by `Isa::detect` on a CPU with AVX2.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { predict_avx2(nm, self.c, &self.inv_k_eff, f, q, v, a, q_new) },
-            Isa::Baseline => predict_body(nm, self.c, &self.inv_k_eff, f, q, v, a, q_new),
-        }
+        isa.run(|| predict_body(nm, self.c, &self.inv_k_eff, f, q, v, a, q_new));
     }
 
     /// Commits span `span`'s `q_new`: rates and state at the end of the step.
@@ -134,12 +155,7 @@ pub fn advance(
     v: &mut [f64],
     a: &mut [f64],
 ) {
-    match isa {
-        // SAFETY: `Isa::Avx2` is only ever chosen by `Isa::detect` on a CPU with AVX2.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { advance_avx2(nm, c, inv_k, f, q, v, a) },
-        Isa::Baseline => advance_body(nm, c, inv_k, f, q, v, a),
-    }
+    isa.run(|| advance_body(nm, c, inv_k, f, q, v, a))
 }
 
 #[inline(always)]
@@ -182,36 +198,6 @@ fn predict_body(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn advance_avx2(
-    nm: &Newmark,
-    c: f64,
-    inv_k: &[f64],
-    f: &[f64],
-    q: &mut [f64],
-    v: &mut [f64],
-    a: &mut [f64],
-) {
-    advance_body(nm, c, inv_k, f, q, v, a)
-}
-
-#[allow(clippy::too_many_arguments)]
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn predict_avx2(
-    nm: &Newmark,
-    c: f64,
-    inv_k: &[f64],
-    f: &[f64],
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
-    q_new: &mut [f64],
-) {
-    predict_body(nm, c, inv_k, f, q, v, a, q_new)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -221,7 +207,7 @@ mod tests {
     fn every_instruction_set_gives_the_same_bits() {
         let nm = Newmark::new(1e-3);
         let omega: Vec<f64> = (1..=20).map(|n| 31.4 * (n * n) as f64).collect();
-        let mut sets = [Isa::Baseline, Isa::detect()].map(|isa| {
+        let mut sets = [Isa::baseline(), Isa::detect()].map(|isa| {
             let mut s = ModalSet::new(&nm, 3, 0.627, omega.clone());
             for (i, q) in s.q.iter_mut().enumerate() {
                 *q = 1e-3 * ((i as f64) * 0.37).sin();

@@ -1,7 +1,11 @@
 //! Where the moving points (the magnets) stand at the end of a step, and the mode shapes there.
 
+use super::modal::Isa;
 use maglev_shared::params::GuidewayParams;
 use std::f64::consts::PI;
+
+/// Points computed side by side (an AVX2 register of f64).
+pub(super) const LANES: usize = 4;
 
 /// Where a set of moving points (the magnets) stand at the end of the step: which span, and the
 /// mode shapes there. Built once per step; the same stations serve both directions.
@@ -21,6 +25,7 @@ pub struct Stations {
     /// Per point (sin θ, cos θ), θ = πξ/L, and the rotation's current (sin nθ, cos nθ).
     turn: Vec<(f64, f64)>,
     now: Vec<(f64, f64)>,
+    isa: Isa,
     /// The distinct loaded spans, ascending.
     pub loaded: Vec<usize>,
 }
@@ -33,8 +38,9 @@ impl Stations {
             x: vec![0.0; points],
             xi: vec![0.0; points],
             sin: vec![0.0; points * modes],
-            sin_t: vec![0.0; points * modes],
-            dsin_t: vec![0.0; points * modes],
+            sin_t: vec![0.0; (points + LANES) * modes],
+            dsin_t: vec![0.0; (points + LANES) * modes],
+            isa: Isa::detect(),
             turn: vec![(0.0, 0.0); points],
             now: vec![(0.0, 0.0); points],
             loaded: Vec::with_capacity(points + 1),
@@ -56,8 +62,8 @@ impl Stations {
         self.span.is_empty()
     }
 
-    /// Places the points at `x` (m along the guideway). A point exactly on an interior support
-    /// belongs to the span it is entering.
+    /// Places the points at `x` (m along the guideway), front first. A point exactly on an
+    /// interior support belongs to the span it is entering.
     pub fn place(&mut self, g: &GuidewayParams, x: impl Iterator<Item = f64>) {
         let l = g.span_length_m;
         self.loaded.clear();
@@ -77,23 +83,47 @@ impl Stations {
                 None => (0.0, (0.0, 0.0)),
             };
         }
+        // Front first: the points on a span are consecutive ([`Stations::on_span`]).
+        let mut last = usize::MAX;
+        for &j in self.span.iter().flatten() {
+            assert!(j <= last, "points must come front first");
+            last = j;
+        }
         self.loaded.sort_unstable();
         // sin(nθ), cos(nθ) by rotation: deterministic and cheaper than n calls; every point's
         // recurrence side by side, so that they run in parallel.
         let k = self.len();
-        for (now, &turn) in self.now.iter_mut().zip(&self.turn) {
-            *now = turn;
-        }
-        for n in 0..self.modes {
-            let scale = (n + 1) as f64 * PI / l;
-            for p in 0..k {
-                let ((s, c), (s1, c1)) = (self.now[p], self.turn[p]);
-                self.sin_t[n * k + p] = s;
-                self.dsin_t[n * k + p] = scale * c;
-                self.sin[p * self.modes + n] = s;
-                self.now[p] = (s * c1 + c * s1, c * c1 - s * s1);
+        let stride = self.stride();
+        let modes = self.modes;
+        let (sin, sin_t, dsin_t) = (&mut self.sin, &mut self.sin_t, &mut self.dsin_t);
+        let (now, turn) = (&mut self.now[..k], &self.turn[..k]);
+        self.isa.run(|| {
+            now.copy_from_slice(turn);
+            for n in 0..modes {
+                let scale = (n + 1) as f64 * PI / l;
+                let (st, dt) = (
+                    &mut sin_t[n * stride..][..k],
+                    &mut dsin_t[n * stride..][..k],
+                );
+                for p in 0..k {
+                    let ((s, c), (s1, c1)) = (now[p], turn[p]);
+                    st[p] = s;
+                    dt[p] = scale * c;
+                    now[p] = (s * c1 + c * s1, c * c1 - s * s1);
+                }
             }
-        }
+            for p in 0..k {
+                for n in 0..modes {
+                    sin[p * modes + n] = sin_t[n * stride + p];
+                }
+            }
+        });
+    }
+
+    /// Row length of the mode-major shapes: the points and room to read a full lane group from
+    /// any of them.
+    fn stride(&self) -> usize {
+        self.len() + LANES
     }
 
     /// The points standing on span `j`: consecutive, as the points are ordered along the car.
@@ -106,12 +136,13 @@ impl Stations {
         first..first + count
     }
 
-    /// sin(nπξ/L) and (nπ/L)·cos(nπξ/L) of mode n (0-based) at every point.
+    /// sin(nπξ/L) and (nπ/L)·cos(nπξ/L) of mode n (0-based) at every point, and [`LANES`]
+    /// values of padding after the last.
     pub(super) fn shapes_of_mode(&self, n: usize) -> (&[f64], &[f64]) {
-        let k = self.len();
+        let stride = self.stride();
         (
-            &self.sin_t[n * k..(n + 1) * k],
-            &self.dsin_t[n * k..(n + 1) * k],
+            &self.sin_t[n * stride..(n + 1) * stride],
+            &self.dsin_t[n * stride..(n + 1) * stride],
         )
     }
 

@@ -151,7 +151,7 @@ impl RunDir {
     pub fn timeseries_writer(&self) -> Result<BufWriter<File>> {
         let p = self.path("timeseries.csv.partial");
         let f = File::create(&p).with_context(|| format!("cannot create {}", p.display()))?;
-        // 64 kB: the real-time run hands it 64 kB chunks, which then go straight to the file.
+        // The writer thread formats its rows into it, one line at a time.
         Ok(BufWriter::with_capacity(64 << 10, f))
     }
 

@@ -115,3 +115,36 @@ impl<W: std::io::Write> CsvRows<W> {
         self.out
     }
 }
+
+/// Rows arriving as raw words ([`TimeRow::to_words`]), formatted as they come: the time history
+/// the real-time loop spools to its writer thread.
+pub struct CsvWords<W: std::io::Write> {
+    rows: CsvRows<W>,
+    row: TimeRow,
+}
+
+impl<W: std::io::Write> CsvWords<W> {
+    pub fn new(out: W, record_spans: &[usize]) -> std::io::Result<Self> {
+        Ok(Self {
+            rows: CsvRows::new(out, record_spans)?,
+            row: TimeRow {
+                spans: vec![Default::default(); record_spans.len()],
+                ..TimeRow::default()
+            },
+        })
+    }
+
+    /// Formats the whole rows in `words`.
+    pub fn write_words(&mut self, words: &[f64]) -> std::io::Result<()> {
+        let n = TimeRow::word_count(self.row.spans.len());
+        for w in words.chunks_exact(n) {
+            self.row.read_words(w);
+            self.rows.write(&self.row)?;
+        }
+        Ok(())
+    }
+
+    pub fn into_inner(self) -> W {
+        self.rows.into_inner()
+    }
+}

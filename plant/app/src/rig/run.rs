@@ -24,11 +24,11 @@ use super::spool::Spool;
 use super::status::{rss_kb, Monitor, Status};
 use super::supervisor::SupervisorThread;
 use super::RigError;
-use crate::output::timeseries::CsvRows;
+use crate::output::timeseries::CsvWords;
 use maglev_controller::ControlLaw;
 use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
-use maglev_plant::observe::{CarReading, Observer};
+use maglev_plant::observe::{CarReading, Observer, TimeRow};
 use maglev_plant::simulation::Simulation;
 use maglev_plant::timing::{Arrivals, Due, Emulation, Fate};
 use maglev_shared::clock::{monotonic_ns, Schedule, Waiting};
@@ -184,7 +184,7 @@ struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
     monitor: Monitor,
     sim: Simulation,
     observer: Observer,
-    rows: Option<CsvRows<Spool<W>>>,
+    rows: Option<Spool<CsvWords<W>>>,
     sample: StateSample,
     /// The plant-side backup law runs in the shadow of the controller, on the same samples.
     backup: ControlLaw,
@@ -295,11 +295,15 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         let sim = Simulation::new(model);
         let mut observer = Observer::new(&sim, csv.is_some().then_some(every));
         let mut rows = match csv {
-            Some(w) => Some(CsvRows::new(Spool::new(w)?, observer.record_spans())?),
+            Some(w) => {
+                let spans = observer.record_spans();
+                let csv = CsvWords::new(w, spans)?;
+                Some(Spool::new(csv, TimeRow::word_count(spans.len()))?)
+            }
             None => None,
         };
         if let (Some(row), Some(w)) = (observer.observe(&sim), rows.as_mut()) {
-            w.write(row)?;
+            w.push(row)?;
         }
         let mut sample = StateSample::default();
         let backup = ControlLaw::new(&setup)?;
@@ -724,7 +728,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 None => self.sim.step_drive(self.arrivals.drive(seq)),
             };
             if let (Some(row), Some(w)) = (self.observer.observe(&self.sim), self.rows.as_mut()) {
-                w.write(row)?;
+                w.push(row)?;
             }
         } else {
             if override_cmd.is_none() {
@@ -792,7 +796,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         lp.wakeup_late_ns = totals.percentiles(Metric::WakeupLate);
         lp.plant_step_ns = Percentiles::of(&step_cost);
         let summary = observer.finish(&sim);
-        let csv = match rows.map(CsvRows::into_inner) {
+        let csv = match rows {
             Some(s) => {
                 lp.timeseries_waits = s.waits;
                 Some(s.finish()?)

@@ -1,42 +1,70 @@
 //! The time history written off the real-time thread.
 //!
-//! The loop's rows go into fixed chunks allocated and touched before the loop starts; a full
-//! chunk is handed to a writer thread, which writes it and hands it back. The real-time thread
-//! never makes a system call for the CSV, never allocates, and never touches a new page: a
-//! buffered file writer on the loop would stall it for the whole flush, and its buffer's pages,
-//! touched for the first time minutes into the run, read as memory growth.
+//! The loop copies each row's raw words ([`TimeRow::to_words`]) into fixed chunks allocated and
+//! touched before the loop starts; a full chunk is handed to a writer thread, which formats and
+//! writes its rows and hands it back. The real-time thread never formats a number, never makes a
+//! system call for the CSV, never allocates, and never touches a new page: a buffered file
+//! writer on the loop would stall it for the whole flush, and its buffer's pages, touched for the
+//! first time minutes into the run, read as memory growth.
 
-use std::io::{self, Write};
+use crate::output::timeseries::CsvWords;
+use maglev_plant::observe::TimeRow;
+use std::io;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
-/// Chunk size and count: 1 MB in circulation, a few seconds of rows at 1 kHz even when every
+/// Chunk size (words) and count: 2 MB in circulation, seconds of rows at 1 kHz even when every
 /// period is recorded, so the loop only waits for a disk that is seconds behind.
-const CHUNK: usize = 64 * 1024;
+const CHUNK: usize = 16 * 1024;
 const CHUNKS: usize = 16;
 
-pub struct Spool<W: Write + Send + 'static> {
-    chunk: Vec<u8>,
-    to_writer: Option<SyncSender<Vec<u8>>>,
-    spares: Receiver<Vec<u8>>,
-    writer: Option<JoinHandle<io::Result<W>>>,
+/// The writer thread's end: what becomes of the rows.
+pub trait Drain: Send + 'static {
+    type Output: Send + 'static;
+    /// Takes a chunk of whole rows' words.
+    fn drain(&mut self, words: &[f64]) -> io::Result<()>;
+    fn finish(self) -> io::Result<Self::Output>;
+}
+
+/// The time history's CSV: formatted on the writer thread, flushed at the end.
+impl<W: io::Write + Send + 'static> Drain for CsvWords<W> {
+    type Output = W;
+    fn drain(&mut self, words: &[f64]) -> io::Result<()> {
+        self.write_words(words)
+    }
+    fn finish(self) -> io::Result<W> {
+        let mut out = self.into_inner();
+        out.flush()?;
+        Ok(out)
+    }
+}
+
+pub struct Spool<D: Drain> {
+    chunk: Vec<f64>,
+    to_writer: Option<SyncSender<Vec<f64>>>,
+    spares: Receiver<Vec<f64>>,
+    writer: Option<JoinHandle<io::Result<D::Output>>>,
+    /// Words per row.
+    row_words: usize,
     /// Times the loop had to wait for the writer to hand a chunk back.
     pub waits: u64,
 }
 
-fn touched_chunk() -> Vec<u8> {
+fn touched_chunk() -> Vec<f64> {
     let mut c = Vec::with_capacity(CHUNK);
     // Write every page now (a zeroed allocation may be left untouched by the kernel).
-    c.resize(CHUNK, 0xA5);
+    c.resize(CHUNK, 1.0);
     std::hint::black_box(&mut c);
     c.clear();
     c
 }
 
-impl<W: Write + Send + 'static> Spool<W> {
-    pub fn new(mut out: W) -> io::Result<Self> {
-        let (to_writer, chunks) = sync_channel::<Vec<u8>>(CHUNKS);
-        let (to_loop, spares) = sync_channel::<Vec<u8>>(CHUNKS);
+impl<D: Drain> Spool<D> {
+    /// A spool of rows of `row_words` words each ([`TimeRow::word_count`]) into `drain`.
+    pub fn new(mut drain: D, row_words: usize) -> io::Result<Self> {
+        assert!((1..=CHUNK).contains(&row_words), "a row fits a chunk");
+        let (to_writer, chunks) = sync_channel::<Vec<f64>>(CHUNKS);
+        let (to_loop, spares) = sync_channel::<Vec<f64>>(CHUNKS);
         for _ in 1..CHUNKS {
             to_loop.send(touched_chunk()).expect("fresh channel");
         }
@@ -45,21 +73,32 @@ impl<W: Write + Send + 'static> Spool<W> {
             .spawn(move || {
                 maglev_shared::rt::lower_this_thread();
                 for mut c in chunks {
-                    out.write_all(&c)?;
+                    drain.drain(&c)?;
                     c.clear();
                     // The loop may be gone (it failed): then the chunk is simply dropped.
                     let _ = to_loop.send(c);
                 }
-                out.flush()?;
-                Ok(out)
+                drain.finish()
             })?;
         Ok(Self {
             chunk: touched_chunk(),
             to_writer: Some(to_writer),
             spares,
             writer: Some(writer),
+            row_words,
             waits: 0,
         })
+    }
+
+    /// Copies a row in.
+    pub fn push(&mut self, row: &TimeRow) -> io::Result<()> {
+        if self.chunk.len() + self.row_words > CHUNK {
+            self.ship()?;
+        }
+        let before = self.chunk.len();
+        row.to_words(&mut self.chunk);
+        debug_assert_eq!(self.chunk.len() - before, self.row_words);
+        Ok(())
     }
 
     /// Hands the current chunk to the writer and takes a spare (waiting only if none is back).
@@ -83,7 +122,7 @@ impl<W: Write + Send + 'static> Spool<W> {
     }
 
     /// Closes the channel and waits for the writer: the output, or why the writer stopped.
-    fn join(&mut self) -> io::Result<W> {
+    fn join(&mut self) -> io::Result<D::Output> {
         self.to_writer = None;
         match self.writer.take().map(JoinHandle::join) {
             Some(Ok(r)) => r,
@@ -99,8 +138,8 @@ impl<W: Write + Send + 'static> Spool<W> {
             .unwrap_or_else(|| io::Error::other("the time-history writer stopped"))
     }
 
-    /// Ships what is left, waits for the writer and returns the output, flushed.
-    pub fn finish(mut self) -> io::Result<W> {
+    /// Ships what is left, waits for the writer and returns its output.
+    pub fn finish(mut self) -> io::Result<D::Output> {
         if !self.chunk.is_empty() {
             self.ship()?;
         }
@@ -108,41 +147,40 @@ impl<W: Write + Send + 'static> Spool<W> {
     }
 }
 
-impl<W: Write + Send + 'static> Write for Spool<W> {
-    fn write(&mut self, mut buf: &[u8]) -> io::Result<usize> {
-        let n = buf.len();
-        while !buf.is_empty() {
-            if self.chunk.len() == CHUNK {
-                self.ship()?;
-            }
-            let take = (CHUNK - self.chunk.len()).min(buf.len());
-            self.chunk.extend_from_slice(&buf[..take]);
-            buf = &buf[take..];
-        }
-        Ok(n)
-    }
-
-    /// Hands the rows so far to the writer (without waiting for the disk).
-    fn flush(&mut self) -> io::Result<()> {
-        if self.chunk.is_empty() {
-            return Ok(());
-        }
-        self.ship()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use maglev_plant::guideway::Midspan;
+
+    /// Collects the words.
+    struct Words(Vec<f64>);
+    impl Drain for Words {
+        type Output = Vec<f64>;
+        fn drain(&mut self, words: &[f64]) -> io::Result<()> {
+            self.0.extend_from_slice(words);
+            Ok(())
+        }
+        fn finish(self) -> io::Result<Vec<f64>> {
+            Ok(self.0)
+        }
+    }
+
+    fn row(i: u32) -> TimeRow {
+        TimeRow {
+            t_s: f64::from(i) * 0.5,
+            spans: vec![Midspan::default(); 3],
+            ..TimeRow::default()
+        }
+    }
 
     #[test]
-    fn every_byte_arrives_in_order_across_chunks() {
-        let mut s = Spool::new(Vec::new()).unwrap();
+    fn every_row_arrives_whole_and_in_order_across_chunks() {
+        let n = TimeRow::word_count(3);
+        let mut s = Spool::new(Words(Vec::new()), n).unwrap();
         let mut expected = Vec::new();
-        for i in 0..400_000u32 {
-            let line = format!("{i},{}\n", i as f64 * 0.5);
-            s.write_all(line.as_bytes()).unwrap();
-            expected.extend_from_slice(line.as_bytes());
+        for i in 0..40_000u32 {
+            s.push(&row(i)).unwrap();
+            row(i).to_words(&mut expected);
         }
         assert!(
             expected.len() > 3 * CHUNK * CHUNKS,
@@ -152,22 +190,22 @@ mod tests {
     }
 
     struct Failing;
-    impl Write for Failing {
-        fn write(&mut self, _: &[u8]) -> io::Result<usize> {
+    impl Drain for Failing {
+        type Output = ();
+        fn drain(&mut self, _: &[f64]) -> io::Result<()> {
             Err(io::Error::other("disk full"))
         }
-        fn flush(&mut self) -> io::Result<()> {
+        fn finish(self) -> io::Result<()> {
             Ok(())
         }
     }
 
     #[test]
     fn a_failing_disk_is_an_error_for_the_loop_not_lost_rows() {
-        let mut s = Spool::new(Failing).unwrap();
-        let row = [b'x'; 1000];
+        let mut s = Spool::new(Failing, TimeRow::word_count(3)).unwrap();
         let mut result = Ok(());
-        for _ in 0..(CHUNK * (CHUNKS + 2)) / row.len() {
-            result = s.write_all(&row);
+        for i in 0..(CHUNK * (CHUNKS + 2)) as u32 / 10 {
+            result = s.push(&row(i));
             if result.is_err() {
                 break;
             }
