@@ -376,6 +376,11 @@ mod tests {
             let static_force = s.lateral_static_n;
             assert!(close(cmd.lateral_force_n, static_force, 3000.0));
             assert!(cmd.yaw_moment_nm.abs() < 1e-9);
+            maglev_shared::docs::assert_measured(
+                "control law",
+                "equilibrium sample gives V0 and −Ψ0 h_y0",
+                &format!("{:.0} V, {:.2} N", cmd.voltage_v[0], cmd.lateral_force_n),
+            );
         }
     }
 
@@ -626,10 +631,12 @@ mod tests {
         }
 
         let drift = late_range.1 - late_range.0;
-        eprintln!(
-            "sampled vertical loop: from u = 1e-3 m, rests at u = {peak_late:.3e} m (drift {drift:.1e} m over the last 10 s)"
-        );
         assert!(peak_late < 1e-5 && drift < 1e-9, "{late_range:?}");
+        maglev_shared::docs::assert_measured(
+            "control law",
+            "single magnet, sampled PI at 1 ms, RK4 plant, from 1 mm off",
+            &format!("rests at {peak_late:.1e} m, drift {drift:.1e} m over the last 10 s"),
+        );
         assert!((x[2] - v.gamma_z0()).abs() < 1e-6 * v.gamma_z0());
     }
 }

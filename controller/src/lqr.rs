@@ -111,13 +111,14 @@ fn system(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use maglev_shared::params::{VehicleParams, VehiclePreset};
 
     fn rel(a: f64, b: f64) -> f64 {
         ((a - b) / b).abs()
     }
 
     const CASES: [(f64, f64, f64); 7] = [
-        (21_000.0, 1.875e6, 1.0), // the paper's car, Ψ = 1.25 Ψ0
+        (21_000.0, 1.875e6, 1.0), // about the paper's car: Ψ = 1.25 × 1.5e6
         (21_000.0, 1.5e6, 1e6),
         (21_000.0, 1.875e6, 1e-6),
         (1.0, 1.0, 1.0),
@@ -141,6 +142,17 @@ mod tests {
                 "M0 {m0} Ψ {psi} k_w {kw}: G2 {g2} vs {c2}"
             );
         }
+        // The paper's car itself: Ψ = 1.25 Ψ0 (Eq. 28) of the preset, not of Table 2's rounded Ψ0.
+        let v = VehicleParams::preset(VehiclePreset::Mg1);
+        let (m0, psi) = (v.total_mass_kg(), 1.25 * v.psi0());
+        let (g1, g2) = LateralLqr::new(m0, psi, 1.0).unwrap().gains();
+        let (c1, c2) = LateralLqr::closed_form_gains(m0, psi);
+        assert!(rel(g1, c1) < 1e-9 && rel(g2, c2) < 1e-9);
+        maglev_shared::docs::assert_measured(
+            "control law",
+            "LQR gain vs Eq. 21 closed form (7 cases and the paper's car)",
+            &format!("G1 = {g1:.2}, G2 = {g2:.3} (paper's car)"),
+        );
     }
 
     #[test]

@@ -193,13 +193,21 @@ mod tests {
 
     #[test]
     fn physical_gamma0_is_unstable() {
+        let mut growing = Vec::new();
         for preset in [VehiclePreset::Mg1, VehiclePreset::Mg2] {
             let c = ControlParams::preset(preset, GainSet::Paper);
             let gamma0 = 2.0 * VehicleParams::preset(preset).kappa0();
             let poles = vertical_loop_poles(gamma0, c.kp, c.ki, R0, HZ0, G);
             show(&format!("{} Γ0 = 2κ0 = {gamma0:.4}", preset.name()), &poles);
             assert!(max_re(&poles) > 0.0, "{poles:?}");
+            let p = poles.iter().find(|p| p.re > 0.0 && p.im > 0.0).unwrap();
+            growing.push(format!("{:.3} ± {:.3}i ({:.3} s)", p.re, p.im, TAU / p.im));
         }
+        maglev_shared::docs::assert_measured(
+            "control law",
+            "physical Γ0 = 2κ0 unstable",
+            &growing.join(", "),
+        );
         let c = ControlParams::preset(VehiclePreset::Mg1, GainSet::Paper);
         let poles = vertical_loop_poles(0.0439, c.kp, c.ki, R0, HZ0, G);
         let growing = poles.iter().find(|p| p.re > 0.0).unwrap();
@@ -211,8 +219,12 @@ mod tests {
     fn routh_boundary_is_where_the_poles_cross() {
         let c = ControlParams::preset(VehiclePreset::Mg1, GainSet::Paper);
         let critical = (c.kp + R0 * HZ0) * c.ki / (2.0 * R0 * G);
-        eprintln!("Routh critical Γ0 (MG-1 gains) = {critical:.4e} H·m");
         assert!((critical - 1.27e-3).abs() < 1e-5);
+        maglev_shared::docs::assert_measured(
+            "control law",
+            "Routh boundary",
+            &format!("{critical:.4e} H·m"),
+        );
         let below = vertical_loop_poles(critical * 0.99, c.kp, c.ki, R0, HZ0, G);
         let above = vertical_loop_poles(critical * 1.01, c.kp, c.ki, R0, HZ0, G);
         assert!(max_re(&below) < 0.0 && max_re(&above) > 0.0);
@@ -228,6 +240,12 @@ mod tests {
             assert!(p.re.abs() < 1e-12);
             assert!((TAU / p.im.abs() - 0.666).abs() < 5e-4, "{p}");
         }
+        let w = poles[0].im.abs();
+        maglev_shared::docs::assert_measured(
+            "control law",
+            "Γ0 = 0, K_i = 0, K_p = 0.2: T_cr",
+            &format!("±{w:.4}i, {:.4} s", TAU / w),
+        );
         // The limit is continuous: a tiny Γ0 adds a fast real root and barely moves the pair.
         let poles = vertical_loop_poles(1e-8, 0.2, 0.0, R0, HZ0, G);
         show("Γ0 = 1e-8, Ki = 0, Kp = 0.2", &poles);

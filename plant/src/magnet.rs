@@ -264,6 +264,11 @@ mod tests {
         assert_eq!(m.force(0.0, 0.001, 0.0, 0.002).contact_n, 0.0);
         let f = m.force(0.0, -0.001, 0.0, 0.002);
         assert!((f.contact_n - 1.0e5).abs() < 1e-6);
+        maglev_shared::docs::assert_measured(
+            "parameters",
+            "skid pushes only when closed, never pulls; finite at h = −0.5 m",
+            &format!("{:.1e} N at h = −1 mm", f.contact_n),
+        );
         // Separating fast: the skid does not pull.
         assert_eq!(m.force(0.0, -0.001, 10.0, 0.002).contact_n, 0.0);
         assert!(m.force(2000.0, -0.5, 0.0, -0.1).z_n.is_finite());

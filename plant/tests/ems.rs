@@ -11,10 +11,14 @@ use maglev_controller::ems::EmsLevitation;
 use maglev_plant::analysis::{levitation_loops, Mode};
 use maglev_plant::magnet::MagnetModel;
 use maglev_plant::model::Model;
+use maglev_shared::docs::assert_measured;
 use maglev_shared::messages::MagnetSample;
 use maglev_shared::params::{ModelKind, MAX_MAGNETS};
 use maglev_shared::scenario::{Scenario, VehicleKind};
 use nalgebra::{Complex, DMatrix, DVector};
+
+/// The two cars, with the names the document gives them.
+const CARS: [(VehicleKind, &str); 2] = [(VehicleKind::Mg1, "MG-1"), (VehicleKind::Mg2, "MG-2")];
 
 fn ems(vehicle: VehicleKind) -> Scenario {
     Scenario {
@@ -97,20 +101,30 @@ fn divergence(model: &Model, current_held: bool) -> f64 {
 
 #[test]
 fn one_magnet_diverges_at_its_open_loop_poles_with_current_or_voltage_held() {
-    for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
+    let (mut currents, mut voltages) = (Vec::new(), Vec::new());
+    for (vehicle, name) in CARS {
         let model = Model::build(&ems(vehicle)).unwrap();
         let v = &model.vehicle;
         let poles = model
             .magnet_plant(v.total_mass_kg() / v.magnets as f64)
             .open_loop_poles();
         let (current, voltage) = (divergence(&model, true), divergence(&model, false));
-        eprintln!(
-            "{vehicle:?}: current held {current:.4} 1/s (pole {:.4}), voltage held {voltage:.4} 1/s (pole {:.4})",
-            poles.current_held, poles.voltage_held
-        );
         assert!(rel(current, poles.current_held) < 0.02, "{vehicle:?}");
         assert!(rel(voltage, poles.voltage_held) < 0.02, "{vehicle:?}");
+        currents.push(format!("{current:.2} vs {:.2} ({name})", poles.current_held));
+        voltages.push(format!("{voltage:.3} vs {:.3} ({name})", poles.voltage_held));
     }
+    assert_measured(
+        "ems checks",
+        "one magnet, current held, simulated divergence (RK4, 1e-5 s) vs \
+         `open_loop_poles.current_held`",
+        &format!("{} 1/s", currents.join(", ")),
+    );
+    assert_measured(
+        "ems checks",
+        "voltage held",
+        &format!("{} 1/s", voltages.join(", ")),
+    );
 }
 
 /// The sampled closed loop of one magnet under the EMS law (voltage held over each period,
@@ -156,6 +170,7 @@ fn identified_poles(model: &Model) -> Vec<Complex<f64>> {
 
 #[test]
 fn the_sampled_closed_loop_of_one_magnet_has_its_designed_poles() {
+    let mut worst = 0.0f64;
     for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
         let model = Model::build(&ems(vehicle)).unwrap();
         let t = model.dt_s;
@@ -171,18 +186,23 @@ fn the_sampled_closed_loop_of_one_magnet_has_its_designed_poles() {
                 .iter()
                 .map(|f| (s(f) - s(z)).norm() / s(z).norm())
                 .fold(f64::INFINITY, f64::min);
-            eprintln!(
-                "{vehicle:?}: designed s = {:.3}, nearest fitted off by {best:.2e}",
-                s(z)
-            );
             assert!(best < 0.05, "{vehicle:?}: {z} not among {found:?}");
+            worst = worst.max(best);
         }
     }
+    assert_measured(
+        "ems checks",
+        "one magnet, sampled loop (ZOH at 1 ms, RK4 in between) from 10 µm off: poles of a \
+         4th-order recurrence fitted to the gap vs the design's",
+        &format!("within {:.2} %", 100.0 * worst),
+    );
 }
 
 #[test]
 fn a_car_at_rest_holds_its_gap_and_a_payload_step_leaves_no_offset() {
-    for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
+    let (mut at_rest, mut left) = (0.0f64, 0.0f64);
+    let (mut peaks, mut settling) = (Vec::new(), Vec::new());
+    for (vehicle, name) in CARS {
         let quiet = Scenario {
             rigid_guideway: true,
             seismic: false,
@@ -201,6 +221,7 @@ fn a_car_at_rest_holds_its_gap_and_a_payload_step_leaves_no_offset() {
             "{vehicle:?}: gap drifted by {worst} m at rest"
         );
         assert!(!summary.vehicle.contact);
+        at_rest = at_rest.max(worst);
 
         // 5 % of the car's mass added at 1 s.
         let payload = Scenario {
@@ -221,14 +242,27 @@ fn a_car_at_rest_holds_its_gap_and_a_payload_step_leaves_no_offset() {
             .find(|p| p.1.abs() > 0.02 * peak)
             .map_or(0.0, |p| p.0 - 1.0);
         let end = history.last().unwrap().1;
-        eprintln!(
-            "{vehicle:?}: 5 % payload step: peak gap error {:.3} mm, within 2 % of it after {settled:.2} s, {end:.2e} m left at 10 s",
-            peak * 1e3
-        );
         assert!(peak > 1e-4, "the step was felt");
         assert!(end.abs() < 1e-6, "{vehicle:?}: a steady offset of {end} m");
         assert!(settled < 5.0, "{vehicle:?}: settles in {settled} s");
+        peaks.push(format!("{:.2} mm ({name})", peak * 1e3));
+        settling.push(format!("{settled:.2} s"));
+        left = left.max(end.abs());
     }
+    assert_measured(
+        "ems checks",
+        "car at rest, rigid smooth guideway, 10 s",
+        &format!("within {at_rest:.1e} m of h_z0"),
+    );
+    assert_measured(
+        "ems checks",
+        "5 % payload step",
+        &format!(
+            "peak {}; within 2 % of the peak after {}; {left:.1e} m left at 10 s",
+            peaks.join(", "),
+            settling.join(" / ")
+        ),
+    );
 }
 
 /// Non-rigid spread of the magnets' currents: the largest deviation from the heave-and-pitch
@@ -257,13 +291,17 @@ fn current_spread(sim: &maglev_plant::simulation::Simulation) -> f64 {
 
 #[test]
 fn both_cars_cross_80_spans_at_40_to_100_kmh_without_touching_or_a_force_fight() {
-    for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
+    let (mut saturated, mut growth) = (0.0f64, 0.0f64);
+    let (mut gaps, mut spreads) = (Vec::new(), Vec::new());
+    for (vehicle, name) in CARS {
         // MG-1 keeps every gap within h_z0 ± 5 mm; MG-2 reaches 5.3 mm above it at 80–100 km/h,
         // the girders' non-rigid deflection under a rigid 16-magnet car (docs/MODEL.md §7.5).
         let band = match vehicle {
             VehicleKind::Mg1 => 5.0e-3,
             _ => 5.5e-3,
         };
+        let mut gap = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
+        let mut spread = (f64::INFINITY, f64::NEG_INFINITY);
         for speed in [40.0, 60.0, 80.0, 100.0] {
             let s = Scenario {
                 speed_kmh: speed,
@@ -280,14 +318,6 @@ fn both_cars_cross_80_spans_at_40_to_100_kmh_without_touching_or_a_force_fight()
                 }
             });
             let v = &summary.vehicle;
-            eprintln!(
-                "{vehicle:?} {speed} km/h: gap {:.2}–{:.2} mm, saturated {:.3} %, a_v {:.3} a_l {:.3} m/s², current spread {early:.2} → {late:.2} A",
-                v.gap_z_min * 1e3,
-                v.gap_z_max * 1e3,
-                100.0 * v.saturated_fraction,
-                v.a_v_max,
-                v.a_l_max
-            );
             assert!(!v.contact, "{vehicle:?} {speed}: contact");
             assert!(
                 (v.gap_z_min - 0.02).abs() < band && (v.gap_z_max - 0.02).abs() < band,
@@ -301,6 +331,114 @@ fn both_cars_cross_80_spans_at_40_to_100_kmh_without_touching_or_a_force_fight()
             // shares the weight) does not grow over the crossing, and no magnet is driven to 0 or
             // to twice its nominal current by it.
             assert!(late < 25.0 && late < 1.2 * early, "{early} → {late}");
+            gap.0 = gap.0.min(v.gap_z_min);
+            if v.gap_z_max > gap.1 {
+                gap = (gap.0, v.gap_z_max, speed);
+            }
+            saturated = saturated.max(v.saturated_fraction);
+            spread = (spread.0.min(early.min(late)), spread.1.max(early.max(late)));
+            growth = growth.max(late / early);
         }
+        gaps.push(format!(
+            "{:.1}–{:.1} mm {name} (highest at {:.0} km/h)",
+            gap.0 * 1e3,
+            gap.1 * 1e3,
+            gap.2
+        ));
+        spreads.push(format!("{:.1}–{:.1} A ({name})", spread.0, spread.1));
     }
+    assert_measured(
+        "ems checks",
+        "crossings 40–100 km/h, 80 spans, default record and irregularity",
+        &format!(
+            "no contact, saturated {:.2} % of the periods at most; gap {}",
+            100.0 * saturated,
+            gaps.join(", ")
+        ),
+    );
+    assert_measured(
+        "ems checks",
+        "no force fight",
+        &format!(
+            "non-rigid current spread {}, late/early at most {growth:.2}",
+            spreads.join(", ")
+        ),
+    );
+}
+
+/// Stiffer designs follow the girders' deflection more closely but cut the pitch loop's delay
+/// margin: MG-2 at 100 km/h (the default crossing) under four sets of Bryson weights, the used
+/// ones among them. Renders docs/MODEL.md §7.5's table of them.
+#[test]
+fn stiffer_designs_keep_mg2_closer_to_its_gap_but_cut_its_pitch_delay_margin() {
+    use maglev_controller::ems::{Weights, WEIGHTS};
+    let designs = [
+        (
+            "3 mm, 0.2 m/s, 5 %, 0.6 mm·s, 25 V",
+            Weights {
+                gap_m: 3e-3,
+                gap_rate_m_per_s: 0.2,
+                flux_fraction: 0.05,
+                integral_m_s: 6e-4,
+                voltage_v: 25.0,
+            },
+        ),
+        ("1 mm, 0.1 m/s, 5 %, 0.1 mm·s, 50 V (used)", WEIGHTS),
+        (
+            "0.7 mm, 0.1 m/s, 20 %, 0.1 mm·s, 75 V",
+            Weights {
+                gap_m: 0.7e-3,
+                gap_rate_m_per_s: 0.1,
+                flux_fraction: 0.2,
+                integral_m_s: 1e-4,
+                voltage_v: 75.0,
+            },
+        ),
+        (
+            "0.7 mm, 0.05 m/s, 20 %, 0.1 mm·s, 100 V",
+            Weights {
+                gap_m: 0.7e-3,
+                gap_rate_m_per_s: 0.05,
+                flux_fraction: 0.2,
+                integral_m_s: 1e-4,
+                voltage_v: 100.0,
+            },
+        ),
+    ];
+    let mut table = String::from(
+        "| weights (gap, rate, flux, integral, voltage) | MG-2 gap at 100 km/h | MG-2 pitch delay \
+         margin |\n| --- | --- | --- |\n",
+    );
+    let mut last = (f64::INFINITY, f64::INFINITY);
+    for (label, weights) in designs {
+        let s = Scenario {
+            speed_kmh: 100.0,
+            ems_weights: Some(weights),
+            ..ems(VehicleKind::Mg2)
+        };
+        let model = Model::build(&s).unwrap();
+        let margin = levitation_loops(&model)
+            .into_iter()
+            .find(|l| l.mode == Mode::Pitch)
+            .and_then(|l| l.delay_margin(model.dt_s))
+            .expect("a stable pitch loop");
+        let above = run_with(&s, |_| {}).vehicle.gap_z_max - model.vehicle.gap_z0_m;
+        // Each stiffer design is closer to its gap and has less delay margin.
+        assert!(above < last.0 && margin < last.1, "{label}: {above} m, {margin} s");
+        last = (above, margin);
+        let cells = [
+            label.to_string(),
+            format!("+{:.1} mm", above * 1e3),
+            format!("{:.2} ms", margin * 1e3),
+        ];
+        table += &if weights == WEIGHTS {
+            format!("| **{}** |\n", cells.join("** | **"))
+        } else {
+            format!("| {} |\n", cells.join(" | "))
+        };
+    }
+    assert!(
+        common::model_md_block("ems weights") == table,
+        "docs/MODEL.md §7.5's weights table should be:\n{table}"
+    );
 }

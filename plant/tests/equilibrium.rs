@@ -18,7 +18,8 @@ fn quiet(vehicle: VehicleKind) -> Scenario {
 
 #[test]
 fn levitated_car_over_rigid_guideway_stays_at_nominal_gap() {
-    for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
+    let (mut gaps, mut lateral) = (Vec::new(), 0.0f64);
+    for (vehicle, name) in [(VehicleKind::Mg1, "MG-1"), (VehicleKind::Mg2, "MG-2")] {
         let s = quiet(vehicle);
         let mut worst_z = 0.0f64;
         let mut worst_y = 0.0f64;
@@ -35,7 +36,17 @@ fn levitated_car_over_rigid_guideway_stays_at_nominal_gap() {
             "{vehicle:?}: lateral offset drifted by {worst_y} m"
         );
         assert!(!summary.vehicle.contact);
+        gaps.push(format!("{worst_z:.1e} m ({name})"));
+        lateral = lateral.max(worst_y);
     }
+    maglev_shared::docs::assert_measured(
+        "whole system",
+        "equilibrium at rest: rigid guideway, no excitation, 10 s (10 000 steps)",
+        &format!(
+            "max \\|h_z − h_z0\\| {}; \\|h_y − h_y0\\| ≤ {lateral:.1e} m",
+            gaps.join(", ")
+        ),
+    );
 }
 
 #[test]

@@ -9,6 +9,7 @@ use maglev_plant::excitation::ground_motion::GroundMotion;
 use maglev_plant::excitation::record::embedded_chichi;
 use maglev_plant::guideway::Direction;
 use maglev_plant::model::Model;
+use maglev_shared::docs::assert_measured;
 use maglev_shared::params::GuidewayParams;
 use maglev_shared::scenario::{Scenario, VehicleKind, WaveSpeed};
 use reference::{fe_beam::FeBeam, fryba};
@@ -17,6 +18,7 @@ use reference::{fe_beam::FeBeam, fryba};
 fn one_moving_force_matches_frybas_series_at_four_speeds() {
     let g = GuidewayParams::paper();
     let force = 205_800.0;
+    let (mut maxima, mut errors) = (Vec::new(), Vec::new());
     for alpha in [0.1, 0.25, 0.5, 1.0] {
         let speed = alpha * 2.0 * g.f_v1_hz() * g.span_length_m;
         // Loaded crossing plus one first-mode period of free vibration.
@@ -37,9 +39,16 @@ fn one_moving_force_matches_frybas_series_at_four_speeds() {
         let ours = summary.spans["1"].uz_mid_max;
         let reference = fryba::max_midspan_deflection(&g, force, speed, 20, duration);
         let err = rel(ours, reference);
-        eprintln!("alpha {alpha}: modal {ours:.6e} m, series {reference:.6e} m, error {err:.2e}");
         assert!(err < 0.01, "α = {alpha}: {ours} vs {reference}");
+        maxima.push(format!("{ours:.6e}"));
+        errors.push(format!("{err:.1e}"));
     }
+    assert_measured(
+        "guideway",
+        "one 205.8 kN force, 1 span, 20 modes, dt 1e-4: max midspan deflection vs Frýba's \
+         series, α = 0.1 / 0.25 / 0.5 / 1.0",
+        &format!("{} m; errors {}", maxima.join(" / "), errors.join(" / ")),
+    );
 }
 
 /// Total lateral midspan displacement of span 1 of the modal model and of a 40-element beam
@@ -109,11 +118,23 @@ fn lateral_support_motion_matches_a_finite_element_beam() {
             })
             .collect();
         let rel_err = rel(max_abs(&rel_part[..n]), max_abs(&fe_rel));
-        eprintln!(
-            "{wave}: peak total error {peak_err:.2e}, worst abs diff {worst:.2e} m of peak {:.3e}; dynamic part peak {:.3e} vs FE {:.3e} ({rel_err:.2e})",
-            max_abs(&fe[..n]),
-            max_abs(&rel_part[..n]),
-            max_abs(&fe_rel)
+        let check = match wave {
+            WaveSpeed::Uniform => {
+                "lateral support motion (Chi-Chi at 1 m/s², 30 s) vs 40-element FE beam in \
+                 total coordinates, uniform"
+            }
+            _ => "same, v_s = 100 m/s",
+        };
+        assert_measured(
+            "guideway",
+            check,
+            &format!(
+                "total peak error {peak_err:.1e}, worst difference {worst:.1e} m of {:.3e} m; \
+                 dynamic part {:.3e} vs {:.3e} m ({rel_err:.1e})",
+                max_abs(&fe[..n]),
+                max_abs(&rel_part[..n]),
+                max_abs(&fe_rel)
+            ),
         );
         assert!(peak_err < 0.02, "{wave}: total peak differs by {peak_err}");
         assert!(worst < 0.02 * max_abs(&fe[..n]));
@@ -172,7 +193,6 @@ fn uniform_support_motion_is_rigid_translation_plus_the_inertial_part() {
             "an antisymmetric mode was excited"
         );
     });
-    eprintln!("uniform 2 Hz: inertial part within {worst_inertial:.3e} m of quasi-static peak {peak_quasi:.3e} m");
     assert!(
         worst_chord < 1e-15,
         "chord differs from the ground by {worst_chord}"
@@ -180,5 +200,15 @@ fn uniform_support_motion_is_rigid_translation_plus_the_inertial_part() {
     assert!(
         worst_inertial < 0.02 * peak_quasi,
         "inertial part departs from quasi-static by {worst_inertial} of {peak_quasi}"
+    );
+    assert_measured(
+        "guideway",
+        "uniform smooth 2 Hz motion: chord = ground; dynamic part = quasi-static \
+         5(−mü_g − cu̇_g)L⁴/(384EI_z); no antisymmetric mode",
+        &format!(
+            "within {worst_inertial:.2e} m of a {peak_quasi:.3e} m peak ({:.2} %); chord within \
+             {worst_chord:.1e} m",
+            100.0 * worst_inertial / peak_quasi
+        ),
     );
 }

@@ -94,28 +94,37 @@ fn maxima(s: &Summary, gap0: f64) -> [(&'static str, f64); 3] {
 
 #[test]
 fn a_command_arriving_within_the_step_matches_a_ten_times_finer_grid() {
+    let mut table = String::from(
+        "| model | delay | a_v,max | gap below nominal | gap above nominal |\n\
+         | --- | --- | --- | --- | --- |\n",
+    );
     for model in [ModelKind::Paper, ModelKind::Ems] {
         let s = scenario(model);
         let gap0 = Model::build(&s).unwrap().vehicle.gap_z0_m;
         for j in [0, 3, 7] {
             let a = maxima(&delayed(&s, j), gap0);
             let r = maxima(&reference(&s, j), gap0);
+            let mut cells = vec![model.name().to_string(), format!("{j}/10 of T")];
             for ((name, x), (_, rx)) in a.into_iter().zip(r) {
                 assert!(rx > 0.0, "{model:?}: the transient has no {name}");
                 let err = rel(x, rx);
-                eprintln!(
-                    "{model:?}, delay {j}/10 of the period: {name} {x:.6e} vs {rx:.6e} ({err:.2e})"
-                );
                 // The paper's a_v,max is the spike of its near-instant coil (Γ0 = 8e-5 H·m) as
                 // the first command acts: set by the integration step itself, at any delay and
-                // at none (a third apart at zero delay), so not a measure of the timing.
+                // at none, so not a measure of the timing.
                 if model == ModelKind::Paper && name == "a_v_max" {
+                    cells.push(format!("{:.0} % (not compared)", 100.0 * err));
                     continue;
                 }
                 assert!(err < 0.01, "{model:?}, delay {j}/10: {name} off by {err}");
+                cells.push(format!("{:.2} %", 100.0 * err));
             }
+            table += &format!("| {} |\n", cells.join(" | "));
         }
     }
+    assert!(
+        common::model_md_block("command timing") == table,
+        "docs/MODEL.md §8.2's table should be:\n{table}"
+    );
 }
 
 /// Every observed row of a run, as text: two runs are the same run if these are equal.

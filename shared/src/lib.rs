@@ -11,12 +11,15 @@
 //! - [`rng`]: the one seeded PRNG (SplitMix64), identical on every platform;
 //! - [`rt`]: core pinning and real-time scheduling requests;
 //! - [`report`]: what a run writes (`summary.json`, `report.json`);
-//! - [`units`]: checked conversions of the durations users type.
+//! - [`units`]: checked conversions of the durations users type;
+//! - `docs`: for the tests, the figures docs/MODEL.md quotes from runs (hidden).
 //!
 //! No physics, no control law, no process management lives here.
 
 pub mod clock;
 pub mod contract;
+#[doc(hidden)]
+pub mod docs;
 pub mod faults;
 pub mod hlog;
 pub mod ipc;

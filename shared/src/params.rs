@@ -390,6 +390,7 @@ pub enum ParamError {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::docs::assert_measured;
 
     fn rel(a: f64, b: f64) -> f64 {
         ((a - b) / b).abs()
@@ -400,6 +401,8 @@ mod tests {
         let g = GuidewayParams::paper();
         assert!(rel(g.f_v1_hz(), 5.0) < 2e-3, "f_v1 = {}", g.f_v1_hz());
         assert!(rel(g.f_l1_hz(), 49.67) < 1e-3, "f_L1 = {}", g.f_l1_hz());
+        let quoted = format!("{:.4} Hz, {:.3} Hz", g.f_v1_hz(), g.f_l1_hz());
+        assert_measured("parameters", "f_v1, f_L1", &quoted);
     }
 
     #[test]
@@ -408,11 +411,14 @@ mod tests {
             let v = VehicleParams::preset(p);
             assert_eq!(v.total_mass_kg(), 21_000.0);
             assert!(rel(v.weight_n(), 205_800.0) < 1e-12);
+            let quoted = format!("{:.0} kg, {:.0} N", v.total_mass_kg(), v.weight_n());
+            assert_measured("parameters", "M0, p0 (both presets)", &quoted);
         }
     }
 
     #[test]
     fn psi0_and_lateral_static_balance() {
+        let (mut psi0, mut balance) = (Vec::new(), Vec::new());
         for p in [VehiclePreset::Mg1, VehiclePreset::Mg2] {
             let v = VehicleParams::preset(p);
             // Table 2: Ψ0 = 1500 kN/m.
@@ -424,7 +430,18 @@ mod tests {
             assert!(rel(v.magnets as f64 * gy0, v.psi0() * v.gap_y0_m) < 1e-12);
             // Υ0 (Eq. 35) is κ0 γ_z0².
             assert!(rel(v.upsilon0(), v.kappa0() * g * g) < 1e-12);
+            psi0.push(format!("{:.0} N/m", v.psi0()));
+            balance.push(format!("{:.2} N", v.magnets as f64 * gy0));
         }
+        // One figure when the presets agree.
+        psi0.dedup();
+        balance.dedup();
+        assert_measured("parameters", "Ψ0", &psi0.join(", "));
+        assert_measured(
+            "parameters",
+            "K·G_y0 = Ψ0 h_y0; Υ0 = κ0 γ_z0²",
+            &balance.join(", "),
+        );
     }
 
     #[test]
@@ -433,6 +450,8 @@ mod tests {
         let k16 = VehicleParams::preset(VehiclePreset::Mg2).kappa0();
         assert!(rel(2.0 * k6, 0.0439) < 2e-3, "2κ0 = {}", 2.0 * k6);
         assert!(rel(2.0 * k16, 0.0165) < 2e-3, "2κ0 = {}", 2.0 * k16);
+        let quoted = format!("{:.5} / {:.5} H·m", 2.0 * k6, 2.0 * k16);
+        assert_measured("parameters", "2κ0", &quoted);
     }
 
     #[test]
@@ -444,6 +463,12 @@ mod tests {
         for w in d.windows(2) {
             assert!((w[0] - w[1] - 2.5).abs() < 1e-12);
         }
+        let sum = d.iter().sum::<f64>();
+        let quoted = format!(
+            "±{:.2}, ±{:.2}, ±{:.2} m, Σd_k = {sum}",
+            d[0], d[1], d[2]
+        );
+        assert_measured("parameters", "offsets d_k (MG-1)", &quoted);
     }
 
     #[test]
@@ -453,6 +478,11 @@ mod tests {
         let zn = ControlParams::preset(VehiclePreset::Mg1, GainSet::ZnRule);
         assert!(rel(zn.kp, 0.09) < 1e-12);
         assert!(rel(zn.ki, 0.166) < 2e-3);
+        let quoted = format!(
+            "{:.3}/{:.3}; {:.2}/{:.3}",
+            paper.kp, paper.ki, zn.kp, zn.ki
+        );
+        assert_measured("parameters", "Table 3 and Z-N rule gains", &quoted);
     }
 
     #[test]

@@ -93,12 +93,7 @@ fn every_rig_stage_the_readme_names_is_a_module_of_the_rig() {
 
 /// The text between `<!-- BEGIN name -->` and `<!-- END name -->` in `doc`.
 fn embedded<'a>(doc: &'a str, name: &str) -> &'a str {
-    let begin = format!("<!-- BEGIN {name} -->\n");
-    let start = doc.find(&begin).expect("a BEGIN marker") + begin.len();
-    let end = doc[start..]
-        .find(&format!("<!-- END {name} -->"))
-        .expect("an END marker");
-    &doc[start..start + end]
+    maglev_shared::docs::block(doc, name).unwrap_or_else(|| panic!("no block {name}"))
 }
 
 #[test]

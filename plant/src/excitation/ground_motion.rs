@@ -564,5 +564,16 @@ mod tests {
             m.duration_s()
         );
         assert!(m.residual_end_velocity().abs() < m.pgv());
+        maglev_shared::docs::assert_measured(
+            "excitation",
+            "scaled to 10.8 gal",
+            &format!(
+                "PGA {:.6} m/s², PGV {:.4e} m/s, PGD {:.4e} m, residual end velocity {:.2e} m/s",
+                m.pga(),
+                m.pgv(),
+                m.pgd(),
+                m.residual_end_velocity()
+            ),
+        );
     }
 }

@@ -516,6 +516,16 @@ mod tests {
         assert!(rel(printed, 1.6415e-6) < 1e-4);
         assert!(rel(germ_r, 1.6004e-6) < 1e-4);
         assert!((germ_r / printed - 1.0 + 0.0250).abs() < 5e-4);
+        maglev_shared::docs::assert_measured(
+            "excitation",
+            "band variance, closed form vs quadrature",
+            &format!("{printed:.4e} m² (rms {:.4} mm)", printed.sqrt() * 1e3),
+        );
+        maglev_shared::docs::assert_measured(
+            "excitation",
+            "Ω_r = 0.0206 instead of 2.06e-6",
+            &format!("{germ_r:.5e} m² ({:+.2} %)", 100.0 * (germ_r / printed - 1.0)),
+        );
     }
 
     #[test]
@@ -660,15 +670,14 @@ mod tests {
         let mean = ratios.iter().sum::<f64>() / seeds as f64;
         let spread =
             (ratios.iter().map(|q| (q - mean).powi(2)).sum::<f64>() / (seeds - 1) as f64).sqrt();
-        println!(
-            "guideway mean square / band variance over {seeds} seeds: mean {mean:.4}, \
-             spread {spread:.4} (theory {sigma:.4}), range {:.3}..{:.3}",
-            ratios.iter().cloned().fold(f64::MAX, f64::min),
-            ratios.iter().cloned().fold(f64::MIN, f64::max),
-        );
         // 4 standard errors of the mean; the spread itself within a factor 1.6 of theory.
         assert!((mean - 1.0).abs() < 4.0 * sigma / (seeds as f64).sqrt());
         assert!(spread > sigma / 1.6 && spread < sigma * 1.6);
+        maglev_shared::docs::assert_measured(
+            "excitation",
+            "guideway-length mean square / band variance, 32 seeds",
+            &format!("mean {mean:.4}, spread {spread:.3} (theory {sigma:.3})"),
+        );
     }
 
     #[test]
@@ -710,17 +719,21 @@ mod tests {
                 }
             }
         }
+        let (mut ratios, mut tolerances) = (Vec::new(), Vec::new());
         for ((lo, hi), got) in sub_bands.into_iter().zip(power) {
             let want = p.integral(lo, hi);
             let sigma = window_rel_sigma(|w| p.psd(w), lo, hi, length, taper);
             // 4 standard errors, plus 1 % for taper bias and leakage.
             let tol = 4.0 * sigma / (seeds as f64).sqrt() + 0.01;
-            println!(
-                "sub-band {lo}-{hi} rad/m: periodogram/∫S = {:.4} (tolerance ±{tol:.3})",
-                got / want
-            );
-            assert!(rel(got, want) < tol);
+            assert!(rel(got, want) < tol, "{lo}-{hi} rad/m: {got} vs {want}");
+            ratios.push(format!("{:.4}", got / want));
+            tolerances.push(format!("±{tol:.3}"));
         }
+        maglev_shared::docs::assert_measured(
+            "excitation",
+            "periodogram / ∫S in sub-bands 0.1–0.3, 0.3–1, 1–3, 3–10 rad/m",
+            &format!("{} (tolerances {})", ratios.join(", "), tolerances.join(", ")),
+        );
     }
 
     #[test]
@@ -820,13 +833,17 @@ mod tests {
         let curv = quad_log(|w| w.powi(4) * p.psd(w), lo, hi, 2000).sqrt();
         let mid_estimate = GRID_DX_M.powi(2) / 8.0 * curv;
         let rms_everywhere = GRID_DX_M.powi(2) / 120f64.sqrt() * curv;
-        println!(
-            "interpolation: mid-cell rms error {:.3e} m (estimate {mid_estimate:.3e}), \
-             rms over all x ≈ {rms_everywhere:.3e} m = {:.1e} of the profile rms",
-            err_sq.sqrt(),
-            rms_everywhere / p.band_variance().sqrt()
-        );
         assert!(rel(err_sq.sqrt(), mid_estimate) < 0.1);
+        maglev_shared::docs::assert_measured(
+            "excitation",
+            "interpolation error",
+            &format!(
+                "mid-cell rms {:.2e} m (estimate {mid_estimate:.2e} m); so over all x ≈ \
+                 {rms_everywhere:.1e} m, {:.1e} of the profile rms",
+                err_sq.sqrt(),
+                rms_everywhere / p.band_variance().sqrt()
+            ),
+        );
     }
 
     #[test]
@@ -862,6 +879,14 @@ mod tests {
         );
         assert_eq!(r.values.len(), 68_801);
         assert!(r.rms() > 0.5e-3 && r.rms() < 2.5e-3);
+        maglev_shared::docs::assert_measured(
+            "excitation",
+            "profile over [−20, 1700] m, seed 1",
+            &format!(
+                "rms {:.4} mm (the generation time it prints is not checked)",
+                r.rms() * 1e3
+            ),
+        );
     }
 
     #[test]

@@ -722,6 +722,11 @@ mod tests {
         assert_eq!(r.dt_s, 0.005);
         let pga_g = r.accel_m_per_s2.iter().fold(0.0_f64, |m, a| m.max(a.abs())) / G;
         assert!((pga_g - 0.440).abs() <= 0.01 * 0.440, "raw PGA {pga_g} g");
+        maglev_shared::docs::assert_measured(
+            "excitation",
+            "embedded record: 18 000 points, 0.005 s, raw PGA 0.440 g",
+            &format!("raw PGA {pga_g:.4} g"),
+        );
         let path = manifest_path("data/ground-motions/CHICHI_CHY101-N.AT2");
         let from_file = parse(
             &std::fs::read_to_string(&path).unwrap(),

@@ -29,12 +29,8 @@ pub fn rel(a: f64, b: f64) -> f64 {
 /// The block of docs/MODEL.md between `<!-- BEGIN name -->` and `<!-- END name -->`: what a
 /// test compares with the figures it computes, so the document quotes the code.
 pub fn model_md_block(name: &str) -> String {
-    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/MODEL.md"))
-        .expect("docs/MODEL.md");
-    let begin = format!("<!-- BEGIN {name} -->\n");
-    let start = doc.find(&begin).expect("a BEGIN marker") + begin.len();
-    let end = doc[start..]
-        .find(&format!("<!-- END {name} -->"))
-        .expect("an END marker");
-    doc[start..start + end].to_string()
+    let doc = maglev_shared::docs::model_md();
+    maglev_shared::docs::block(&doc, name)
+        .unwrap_or_else(|| panic!("docs/MODEL.md has no block {name}"))
+        .to_string()
 }

@@ -348,6 +348,7 @@ mod tests {
     #[test]
     fn natural_frequencies_match_the_closed_form() {
         let g = GuidewayParams::paper();
+        let mut first = Vec::new();
         for (ei, f1) in [(g.ei_vertical_nm2, 5.0), (g.ei_lateral_nm2, 49.7)] {
             let fe = beam(&g, ei, g.damping_per_m, 40).natural_frequencies_hz(3);
             for (k, &f) in fe.iter().enumerate() {
@@ -355,11 +356,18 @@ mod tests {
                 let exact = (n as f64 * PI / g.span_length_m).powi(2) * (ei / g.mass_per_m).sqrt()
                     / (2.0 * PI);
                 let e = (f - exact) / exact;
-                eprintln!("EI {ei:.3e}, mode {n}: FE {f:.6} Hz, exact {exact:.6} Hz, rel {e:.2e}");
-                assert!(e.abs() < 1e-3);
+                assert!(e.abs() < 1e-3, "EI {ei:.3e}, mode {n}: {f} vs {exact} Hz");
+                if n == 1 {
+                    first.push(format!("{e:.1e} ({f:.6} Hz)"));
+                }
             }
             assert!((fe[0] - f1).abs() / f1 < 2e-3, "f_1 = {}", fe[0]);
         }
+        maglev_shared::docs::assert_measured(
+            "guideway",
+            "FE beam itself: frequencies vs closed form",
+            &format!("mode 1 rel {}", first.join(", ")),
+        );
     }
 
     /// Sinusoidal support motion with its derivatives.
@@ -559,7 +567,7 @@ mod tests {
 
     #[test]
     fn moving_force_matches_fryba() {
-        let mut worst: f64 = 0.0;
+        let (mut worst_peak, mut worst_history) = (0.0f64, 0.0f64);
         for (c_scale, alpha) in [(1.0, 0.3), (1.0, 1.0), (10.0, 0.3)] {
             let paper = GuidewayParams::paper();
             let g = GuidewayParams {
@@ -577,6 +585,7 @@ mod tests {
             let fe_max = h.disp_m.iter().map(|u| u.abs()).fold(0.0, f64::max);
             let exact_max = fryba::max_midspan_deflection(&g, p, v, 25, t_end);
             let e_max = (fe_max - exact_max).abs() / exact_max;
+            worst_peak = worst_peak.max(e_max);
             // Whole midspan history, every 10th step.
             let mut e_hist: f64 = 0.0;
             for i in (0..h.t_s.len()).step_by(10) {
@@ -584,15 +593,14 @@ mod tests {
                     fryba::moving_force_deflection(&g, p, v, 0.5 * g.span_length_m, h.t_s[i], 25);
                 e_hist = e_hist.max((h.disp_m[i] - u).abs() / exact_max);
             }
-            eprintln!(
-                "moving force c = {} α = {alpha}: FE max {fe_max:.6e}, series max {exact_max:.6e}, \
-                 rel {e_max:.2e}; history max |Δ| / max {e_hist:.2e}",
-                g.damping_per_m
-            );
-            worst = worst.max(e_max).max(e_hist);
-            assert!(e_max < 1e-2 && e_hist < 1e-2);
+            worst_history = worst_history.max(e_hist);
+            assert!(e_max < 1e-2 && e_hist < 1e-2, "c ×{c_scale}, α = {alpha}");
         }
-        eprintln!("moving force vs Frýba: worst {worst:.2e}");
+        maglev_shared::docs::assert_measured(
+            "guideway",
+            "FE beam itself: a force crossing vs Frýba's series (3 cases)",
+            &format!("peak {worst_peak:.1e}, whole history {worst_history:.1e} of the peak"),
+        );
     }
 
     #[test]
@@ -611,7 +619,11 @@ mod tests {
         let h = fe_damped.simulate(2e-3, 4.0, 0.5 * l, &fixed, &ramp);
         let st = fryba::static_midspan_deflection(&g, p);
         let e = (h.disp_m.last().unwrap() - st).abs() / st;
-        eprintln!("static midspan deflection: rel error {e:.2e}");
-        assert!(e < 1e-4);
+        assert!(e < 1e-4, "{e}");
+        maglev_shared::docs::assert_measured(
+            "guideway",
+            "FE beam itself: static deflection under a slowly applied midspan force",
+            &format!("rel {e:.1e}"),
+        );
     }
 }

@@ -589,6 +589,7 @@ mod tests {
         assert!((classical_first_mode(0.5) - 3f64.sqrt()).abs() < 1e-14);
         assert!((classical_first_mode(0.999_999) - PI / 2.0).abs() < 1e-5);
         let period = 1.0 / g.f_v1_hz();
+        let (mut at_half, mut worst_rk) = (0.0, 0.0f64);
         for alpha in [0.1, 0.25, 0.5, 0.6, 0.75, 1.0, 1.5, 2.0] {
             let v = speed_for(&g, alpha);
             let t_exit = g.span_length_m / v;
@@ -600,15 +601,23 @@ mod tests {
                 .fold(0.0, f64::max)
                 / q_st;
             let classical = classical_first_mode(alpha);
-            eprintln!(
-                "α = {alpha}: classical {classical:.9}, series {series:.9}, rk4 {rk:.9}, \
-                 vs PL³/48EI {:.4}",
-                classical * q_st / static_midspan_deflection(&g, P)
-            );
             assert!(rel(series, classical) < 1e-9, "series {series}");
             // The RK4 sample maximum sits within (ω h)²/2 of the true one.
             assert!(rel(rk, classical) < 1e-6, "rk4 {rk}");
+            worst_rk = worst_rk.max(rel(rk, classical));
+            if alpha == 0.5 {
+                at_half = series;
+            }
         }
+        maglev_shared::docs::assert_measured(
+            "guideway",
+            "Frýba series itself: undamped DAF vs classical values (α = 0.1 … 2)",
+            &format!(
+                "α = 0.5: {at_half:.9} (√3 = {:.9}); RK4 within {worst_rk:.1e} of the \
+                 classical values",
+                3f64.sqrt()
+            ),
+        );
         // Frýba's overall peak: ≈ 1.74 × PL³/(48EI) near α ≈ 0.6.
         let peak = (50..70)
             .map(|i| classical_first_mode(i as f64 / 100.0))
