@@ -111,8 +111,14 @@ fn one_magnet_diverges_at_its_open_loop_poles_with_current_or_voltage_held() {
         let (current, voltage) = (divergence(&model, true), divergence(&model, false));
         assert!(rel(current, poles.current_held) < 0.02, "{vehicle:?}");
         assert!(rel(voltage, poles.voltage_held) < 0.02, "{vehicle:?}");
-        currents.push(format!("{current:.2} vs {:.2} ({name})", poles.current_held));
-        voltages.push(format!("{voltage:.3} vs {:.3} ({name})", poles.voltage_held));
+        currents.push(format!(
+            "{current:.2} vs {:.2} ({name})",
+            poles.current_held
+        ));
+        voltages.push(format!(
+            "{voltage:.3} vs {:.3} ({name})",
+            poles.voltage_held
+        ));
     }
     assert_measured(
         "ems checks",
@@ -424,7 +430,10 @@ fn stiffer_designs_keep_mg2_closer_to_its_gap_but_cut_its_pitch_delay_margin() {
             .expect("a stable pitch loop");
         let above = run_with(&s, |_| {}).vehicle.gap_z_max - model.vehicle.gap_z0_m;
         // Each stiffer design is closer to its gap and has less delay margin.
-        assert!(above < last.0 && margin < last.1, "{label}: {above} m, {margin} s");
+        assert!(
+            above < last.0 && margin < last.1,
+            "{label}: {above} m, {margin} s"
+        );
         last = (above, margin);
         let cells = [
             label.to_string(),

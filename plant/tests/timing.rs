@@ -112,11 +112,11 @@ fn a_command_arriving_within_the_step_matches_a_ten_times_finer_grid() {
                 // the first command acts: set by the integration step itself, at any delay and
                 // at none, so not a measure of the timing.
                 if model == ModelKind::Paper && name == "a_v_max" {
-                    cells.push(format!("{:.0} % (not compared)", 100.0 * err));
+                    cells.push(format!("{err:.1e} (not compared)"));
                     continue;
                 }
                 assert!(err < 0.01, "{model:?}, delay {j}/10: {name} off by {err}");
-                cells.push(format!("{:.2} %", 100.0 * err));
+                cells.push(format!("{err:.1e}"));
             }
             table += &format!("| {} |\n", cells.join(" | "));
         }

@@ -464,10 +464,7 @@ mod tests {
             assert!((w[0] - w[1] - 2.5).abs() < 1e-12);
         }
         let sum = d.iter().sum::<f64>();
-        let quoted = format!(
-            "±{:.2}, ±{:.2}, ±{:.2} m, Σd_k = {sum}",
-            d[0], d[1], d[2]
-        );
+        let quoted = format!("±{:.2}, ±{:.2}, ±{:.2} m, Σd_k = {sum}", d[0], d[1], d[2]);
         assert_measured("parameters", "offsets d_k (MG-1)", &quoted);
     }
 
@@ -478,10 +475,7 @@ mod tests {
         let zn = ControlParams::preset(VehiclePreset::Mg1, GainSet::ZnRule);
         assert!(rel(zn.kp, 0.09) < 1e-12);
         assert!(rel(zn.ki, 0.166) < 2e-3);
-        let quoted = format!(
-            "{:.3}/{:.3}; {:.2}/{:.3}",
-            paper.kp, paper.ki, zn.kp, zn.ki
-        );
+        let quoted = format!("{:.3}/{:.3}; {:.2}/{:.3}", paper.kp, paper.ki, zn.kp, zn.ki);
         assert_measured("parameters", "Table 3 and Z-N rule gains", &quoted);
     }
 

@@ -524,7 +524,10 @@ mod tests {
         maglev_shared::docs::assert_measured(
             "excitation",
             "Ω_r = 0.0206 instead of 2.06e-6",
-            &format!("{germ_r:.5e} m² ({:+.2} %)", 100.0 * (germ_r / printed - 1.0)),
+            &format!(
+                "{germ_r:.5e} m² ({:+.2} %)",
+                100.0 * (germ_r / printed - 1.0)
+            ),
         );
     }
 
@@ -732,7 +735,11 @@ mod tests {
         maglev_shared::docs::assert_measured(
             "excitation",
             "periodogram / ∫S in sub-bands 0.1–0.3, 0.3–1, 1–3, 3–10 rad/m",
-            &format!("{} (tolerances {})", ratios.join(", "), tolerances.join(", ")),
+            &format!(
+                "{} (tolerances {})",
+                ratios.join(", "),
+                tolerances.join(", ")
+            ),
         );
     }
 
