@@ -357,7 +357,7 @@ fn both_cars_cross_80_spans_at_40_to_100_kmh_without_touching_or_a_force_fight()
         "ems checks",
         "crossings 40–100 km/h, 80 spans, default record and irregularity",
         &format!(
-            "no contact, saturated {:.2} % of the periods at most; gap {}",
+            "no contact, saturated in {:.2} % of the magnet-periods at most; gap {}",
             100.0 * saturated,
             gaps.join(", ")
         ),

@@ -31,7 +31,9 @@ pub fn assert_measured(name: &str, check: &str, measured: &str) {
         .next()
         .and_then(|header| header.iter().position(|c| c == "measured"))
         .unwrap_or_else(|| panic!("docs/MODEL.md block {name}: no \"measured\" column"));
-    let found: Vec<Vec<String>> = rows.filter(|r| r[0] == check).collect();
+    let found: Vec<Vec<String>> = rows
+        .filter(|r| r.first().is_some_and(|c| c == check))
+        .collect();
     assert!(
         found.len() == 1,
         "docs/MODEL.md block {name}: {} rows whose check is {check:?}",
