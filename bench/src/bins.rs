@@ -43,6 +43,16 @@ impl Bins {
     }
 }
 
+/// Clears `dir` for a plant run's `--out` (the plant takes only an empty or absent directory)
+/// and returns where the run's stderr goes: beside it, `DIR.stderr.log`.
+pub fn fresh_out(dir: &Path) -> std::io::Result<PathBuf> {
+    let _ = std::fs::remove_dir_all(dir);
+    if let Some(parent) = dir.parent() {
+        std::fs::create_dir_all(parent)?;
+    }
+    Ok(dir.with_extension("stderr.log"))
+}
+
 /// Runs `cmd` to completion under a watchdog, its stderr into `log`; fails with the log's tail
 /// if it exits unsuccessfully.
 pub fn run_logged(cmd: &mut Command, name: &str, log: &Path, timeout: Duration) -> Result<()> {

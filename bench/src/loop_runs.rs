@@ -2,7 +2,7 @@
 //! `maglev-controller` itself: plant core 0, controller core 1), its `report.json` and its
 //! HdrHistogram interval log, whose intervals are merged across interleaved rounds.
 
-use crate::bins::{run_logged, Bins};
+use crate::bins::{fresh_out, run_logged, Bins};
 use anyhow::{bail, Context, Result};
 use base64::Engine;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
@@ -21,6 +21,8 @@ pub struct LoopSpec {
     pub period_us: u64,
     /// The plant's `--waiting` (`hybrid`, its default, or `sleep`).
     pub waiting: &'static str,
+    /// `--rt --dma-latency`: SCHED_FIFO, locked memory, /dev/cpu_dma_latency held at 0.
+    pub rt: bool,
 }
 
 /// What one run gave: its report and the merged histograms of its interval log.
@@ -32,8 +34,7 @@ pub struct LoopRun {
 
 /// Runs the plant for `duration_s` of wall time (real-time pace) into `dir`.
 pub fn run(bins: &Bins, spec: &LoopSpec, duration_s: f64, dir: &Path) -> Result<LoopRun> {
-    let _ = std::fs::remove_dir_all(dir);
-    std::fs::create_dir_all(dir)?;
+    let log = fresh_out(dir)?;
     let mut cmd = Command::new(&bins.plant);
     cmd.arg("run")
         .args(["--period-us", &spec.period_us.to_string()])
@@ -48,14 +49,12 @@ pub fn run(bins: &Bins, spec: &LoopSpec, duration_s: f64, dir: &Path) -> Result<
     if spec.event {
         cmd.args(["--controller-wait", "event"]);
     }
+    if spec.rt {
+        cmd.args(["--rt", "--dma-latency"]);
+    }
     // Start-up (model, step budget, controller) plus the run, with a wide margin.
     let timeout = Duration::from_secs_f64(duration_s + 60.0);
-    run_logged(
-        &mut cmd,
-        "maglev-plant run",
-        &dir.join("stderr.log"),
-        timeout,
-    )?;
+    run_logged(&mut cmd, "maglev-plant run", &log, timeout)?;
     read(dir)
 }
 

@@ -4,6 +4,8 @@
 //!   controller) against raw iceoryx2 and UNIX-socket ping-pongs of the same messages, same
 //!   cores, same rate, interleaved round by round;
 //! - `pacing`: the loop's period adherence at 1–20 kHz, beside cyclictest when installed;
+//! - `physics`: what the physics costs a 10 kHz loop under `--rt` (deadline misses with and
+//!   without it, interleaved), beside cyclictest at 100 µs when installed;
 //! - `step`: plant step cost as the model grows, with an SVG plot;
 //! - `throughput`: a study matrix in-process vs in lockstep over IPC;
 //! - `all` (the default): everything above.
@@ -12,6 +14,7 @@ mod bins;
 mod harness;
 mod loop_runs;
 mod pacing;
+mod physics_cost;
 mod pingpong;
 mod plots;
 mod raw;
@@ -74,6 +77,9 @@ enum Cmd {
     Latency,
     /// Period adherence at 1, 5, 10 and 20 kHz (and cyclictest, if installed).
     Pacing,
+    /// What the physics costs a 10 kHz loop: `--rt` runs with physics on and off, interleaved,
+    /// and cyclictest at 100 µs (SCHED_FIFO 80) if installed.
+    Physics,
     /// Wall time of a study matrix: in-process simulate vs lockstep over IPC.
     Throughput,
     /// Everything (the default).
@@ -317,7 +323,11 @@ fn latency(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
         p99 <= 1.5,
     );
     out.json.insert("round_trip".into(), rtj);
-    out.json.insert("ratios".into(), ratios);
+    // Beside any ratio another section put there.
+    let all = out.json.entry("ratios").or_insert_with(|| json!({}));
+    if let (Some(all), Value::Object(these)) = (all.as_object_mut(), ratios) {
+        all.extend(these);
+    }
     out.json.insert("round_trip_setup".into(), setup);
     Ok(())
 }
@@ -343,6 +353,49 @@ fn pacing(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<()
         ),
     );
     out.json.insert("pacing".into(), p.json());
+    Ok(())
+}
+
+fn physics(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<()> {
+    let rounds = cli.rounds.unwrap_or(2);
+    let seconds = cli.seconds.unwrap_or(if cli.quick { 2.0 } else { 10.0 });
+    eprintln!("maglev-bench physics: {rounds} rounds × 2 variants × {seconds} s at 10 kHz, --rt");
+    let p = physics_cost::measure(bins, rounds, seconds, work)?;
+    out.section(
+        "What the physics costs a 10 kHz loop",
+        &format!(
+            "{}`maglev-plant run --period-us 100 --rt --dma-latency`, default scenario (MG-2, 80 spans, 20 modes), physics on and `--no-physics`, {rounds} interleaved rounds × {seconds} s each.\n",
+            p.table()
+        ),
+    );
+    let ratio = p.ratio();
+    out.target(
+        "10 kHz deadline misses, physics on vs off (--rt)",
+        "≤ 1.2×",
+        format!("{ratio:.2}×"),
+        ratio <= 1.2,
+    );
+    let ratios = out
+        .json
+        .entry("ratios")
+        .or_insert_with(|| json!({}))
+        .as_object_mut()
+        .context("ratios is an object")?;
+    ratios.insert(
+        "misses_10khz_physics_on_vs_off".into(),
+        if ratio.is_finite() {
+            json!(ratio)
+        } else {
+            json!("inf")
+        },
+    );
+    if let Some(f) = p.cyclictest_late_fraction() {
+        ratios.insert(
+            "cyclictest_100us_later_than_period_fraction".into(),
+            json!(f),
+        );
+    }
+    out.json.insert("physics_10khz".into(), p.json());
     Ok(())
 }
 
@@ -389,11 +442,13 @@ fn main() -> Result<()> {
         Cmd::Step => step(&cli, &mut out)?,
         Cmd::Latency => latency(&cli, bins.as_ref().expect("located"), &work.0, &mut out)?,
         Cmd::Pacing => pacing(&cli, bins.as_ref().expect("located"), &work.0, &mut out)?,
+        Cmd::Physics => physics(&cli, bins.as_ref().expect("located"), &work.0, &mut out)?,
         Cmd::Throughput => throughput(&cli, bins.as_ref().expect("located"), &work.0, &mut out)?,
         Cmd::All => {
             let b = bins.as_ref().expect("located");
             latency(&cli, b, &work.0, &mut out)?;
             pacing(&cli, b, &work.0, &mut out)?;
+            physics(&cli, b, &work.0, &mut out)?;
             step(&cli, &mut out)?;
             throughput(&cli, b, &work.0, &mut out)?;
         }

@@ -45,6 +45,25 @@ pub struct Cyclic {
     pub p99_us: Option<u64>,
     pub p999_us: Option<u64>,
     pub overflows: u64,
+    /// The histogram: (latency µs, wake-ups).
+    #[serde(skip)]
+    pub histogram: Vec<(u64, u64)>,
+}
+
+impl Cyclic {
+    /// Fraction of the wake-ups later than `us` (the overflows beyond the histogram counted
+    /// late), if it printed a histogram.
+    pub fn fraction_later_than(&self, us: u64) -> Option<f64> {
+        let total: u64 = self.histogram.iter().map(|b| b.1).sum::<u64>() + self.overflows;
+        let late: u64 = self
+            .histogram
+            .iter()
+            .filter(|b| b.0 > us)
+            .map(|b| b.1)
+            .sum::<u64>()
+            + self.overflows;
+        (total > 0).then(|| late as f64 / total as f64)
+    }
 }
 
 pub fn find_cyclictest() -> Option<PathBuf> {
@@ -57,7 +76,21 @@ pub fn find_cyclictest() -> Option<PathBuf> {
 /// Runs `cyclictest -m -a 0 -t 1 -i I -D S -q -h 10000 --laptop` (default scheduler and no
 /// `/dev/cpu_dma_latency`, as the plant by default) and parses its summary and histogram.
 fn cyclictest(bin: &Path, interval_us: u64, seconds: u64, log: &Path) -> Result<Cyclic> {
-    let args = [
+    // Like the plant by default: do not hold /dev/cpu_dma_latency at 0 (cyclictest does
+    // unless told otherwise).
+    run_cyclictest(bin, interval_us, seconds, &["--laptop"], log)
+}
+
+/// Runs `cyclictest -m -a 0 -t 1 -i I -D S -q -h 10000 EXTRA…` and parses its summary and
+/// histogram.
+pub fn run_cyclictest(
+    bin: &Path,
+    interval_us: u64,
+    seconds: u64,
+    extra: &[&str],
+    log: &Path,
+) -> Result<Cyclic> {
+    let mut args = vec![
         "-m".to_string(),
         "-a".into(),
         "0".into(),
@@ -70,10 +103,8 @@ fn cyclictest(bin: &Path, interval_us: u64, seconds: u64, log: &Path) -> Result<
         "-q".into(),
         "-h".into(),
         "10000".into(),
-        // Like the plant by default: do not hold /dev/cpu_dma_latency at 0 (cyclictest does
-        // unless told otherwise).
-        "--laptop".into(),
     ];
+    args.extend(extra.iter().map(|a| a.to_string()));
     let out = log.with_extension("out");
     let mut cmd = Command::new(bin);
     cmd.args(&args)
@@ -161,6 +192,7 @@ pub fn parse_cyclictest(text: &str) -> Option<Cyclic> {
             c.samples = total;
         }
     }
+    c.histogram = bins;
     Some(c)
 }
 
@@ -203,6 +235,7 @@ pub fn measure(
                 event: false,
                 period_us: rate.period_us,
                 waiting: rate.waiting,
+                rt: false,
             };
             let dir = work.join(format!("pacing-{}-{}", rate.period_us, rate.waiting));
             let run = loop_runs::run(bins, &spec, seconds, &dir)?;
@@ -333,5 +366,8 @@ mod tests {
             (5, 72, 3570, 5000)
         );
         assert!(parse_cyclictest("nothing").is_none());
+        let c = parse_cyclictest(h).unwrap();
+        assert_eq!(c.fraction_later_than(2), Some(0.1));
+        assert_eq!(c.fraction_later_than(1000), Some(0.0));
     }
 }

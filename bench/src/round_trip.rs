@@ -46,6 +46,7 @@ pub fn variants() -> Vec<Variant> {
             event,
             period_us: PERIOD_US,
             waiting: "hybrid",
+            rt: false,
         })
     };
     let rw = |transport, wait, pace| {

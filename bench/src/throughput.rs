@@ -2,7 +2,7 @@
 //! against the same runs in lockstep over IPC (`maglev-plant run --pace lockstep`, plant and
 //! controller processes, every command awaited). The two are interleaved run by run.
 
-use crate::bins::{run_logged, Bins};
+use crate::bins::{fresh_out, run_logged, Bins};
 use crate::report::Table;
 use anyhow::Result;
 use serde::Serialize;
@@ -90,20 +90,14 @@ pub struct Throughput {
 }
 
 fn timed(bins: &Bins, args: &[String], dir: &Path, name: &str) -> Result<f64> {
-    let _ = std::fs::remove_dir_all(dir);
-    std::fs::create_dir_all(dir)?;
+    let log = fresh_out(dir)?;
     let mut cmd = Command::new(&bins.plant);
     cmd.args(args)
         .args(["--no-timeseries", "--quiet", "--out"])
         .arg(dir)
         .env("IOX2_LOG_LEVEL", "Error");
     let t0 = Instant::now();
-    run_logged(
-        &mut cmd,
-        name,
-        &dir.join("stderr.log"),
-        Duration::from_secs(600),
-    )?;
+    run_logged(&mut cmd, name, &log, Duration::from_secs(600))?;
     Ok(t0.elapsed().as_secs_f64())
 }
 

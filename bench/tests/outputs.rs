@@ -42,3 +42,41 @@ fn json_elsewhere_puts_everything_beside_it_and_leaves_bench_results_alone() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The 10 kHz comparison runs the real loop both ways and reports the ratio the issue names.
+#[test]
+fn physics_reports_the_10khz_misses_ratio_from_real_runs() {
+    let dir = std::env::temp_dir().join(format!("bench-physics-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = Command::new(env!("CARGO_BIN_EXE_maglev-bench"))
+        .args([
+            "physics",
+            "--quick",
+            "--rounds",
+            "1",
+            "--seconds",
+            "0.5",
+            "--json",
+        ])
+        .arg(dir.join("p.json"))
+        .env("IOX2_LOG_LEVEL", "Error")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("p.json")).unwrap()).unwrap();
+    let ratio = &json["ratios"]["misses_10khz_physics_on_vs_off"];
+    assert!(
+        ratio.as_f64().is_some_and(|r| r >= 0.0) || ratio == "inf",
+        "{ratio}"
+    );
+    let p = &json["physics_10khz"];
+    for side in ["physics_on", "physics_off"] {
+        let cycles = p[side]["cycles"].as_u64().unwrap();
+        assert!((4000..=5000).contains(&cycles), "{side}: {cycles} cycles");
+    }
+    // The physics did run in one and not in the other.
+    let step = |side: &str| p[side]["plant_step_p50_ns"].as_u64().unwrap();
+    assert!(step("physics_on") > 10 * step("physics_off").max(1), "{p}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -474,26 +474,12 @@ impl Guideway {
         if self.rigid {
             return;
         }
-        let modes = self.modes;
         let scale = 2.0 / (self.params.mass_per_m * self.params.span_length_m);
         let set = match dir {
             Direction::Vertical => &mut self.vert,
             Direction::Lateral => &mut self.lat,
         };
-        self.isa.run(|| {
-            for (slot, &j) in stations.loaded.iter().enumerate() {
-                let block = set.block(j);
-                let q_new = &mut set.q_new[block];
-                q_new.copy_from_slice(&set.q_free[slot * modes..(slot + 1) * modes]);
-                for p in stations.on_span(j) {
-                    let fs = force_n[p] * scale;
-                    for ((q, s), ik) in q_new.iter_mut().zip(stations.shape(p)).zip(&set.inv_k_eff)
-                    {
-                        *q += fs * s * ik;
-                    }
-                }
-            }
-        });
+        self.isa.run(|| add_forces(set, stations, force_n, scale));
     }
 
     /// Rail displacement and its rate along the points moving at `speed`, at the end of the
@@ -521,34 +507,8 @@ impl Guideway {
         }
         let set = self.set(dir);
         let nm = self.nm;
-        // Σ_n over the modes for the points of a span, LANES points at once: each point's sums
-        // in the order of the modes, the points side by side in registers.
-        self.isa.run(|| {
-            for &j in &stations.loaded {
-                let points = stations.on_span(j);
-                let b = set.block(j);
-                let (q_new, q, v) = (&set.q_new[b.clone()], &set.q[b.clone()], &set.v[b]);
-                for start in points.clone().step_by(LANES) {
-                    let (mut u, mut ut, mut ux) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-                    for n in 0..self.modes {
-                        let (sin, dsin) = stations.shapes_of_mode(n);
-                        let (sin, dsin) = (&sin[start..start + LANES], &dsin[start..start + LANES]);
-                        // Modal velocity at the end of the step from the Newmark rule.
-                        let (qn, vn) = (q_new[n], nm.velocity_from(q[n], v[n], q_new[n]));
-                        for i in 0..LANES {
-                            u[i] += qn * sin[i];
-                            ux[i] += qn * dsin[i];
-                            ut[i] += vn * sin[i];
-                        }
-                    }
-                    for i in 0..LANES.min(points.end - start) {
-                        let m = &mut out[start + i];
-                        m.disp_m += u[i];
-                        m.rate_m_per_s += ut[i] + speed * ux[i];
-                    }
-                }
-            }
-        });
+        self.isa
+            .run(|| add_modal_rails(set, &nm, stations, speed, out));
     }
 
     /// Stage 3: rates and state at the end of the step of the loaded spans (the others were
@@ -666,5 +626,60 @@ impl Guideway {
             }
         }
         u
+    }
+}
+
+/// Adds point forces `force_n` (N, times `scale` to modal force per unit mass) at the stations to
+/// the loaded spans' free end-of-step displacement (Newmark's: linear in the forces).
+#[inline(always)]
+fn add_forces(set: &mut ModalSet, stations: &Stations, force_n: &[f64], scale: f64) {
+    let modes = set.modes;
+    for (slot, &j) in stations.loaded.iter().enumerate() {
+        let block = set.block(j);
+        let q_new = &mut set.q_new[block];
+        q_new.copy_from_slice(&set.q_free[slot * modes..(slot + 1) * modes]);
+        for p in stations.on_span(j) {
+            let fs = force_n[p] * scale;
+            for ((q, s), ik) in q_new.iter_mut().zip(stations.shape(p)).zip(&set.inv_k_eff) {
+                *q += fs * s * ik;
+            }
+        }
+    }
+}
+
+/// Adds the modes' part of the rail's displacement and rate at every station on the guideway to
+/// `out`: Σ_n over the modes for the points of a span, LANES points at once — each point's sums
+/// in the order of the modes, the points side by side in registers.
+#[inline(always)]
+fn add_modal_rails(
+    set: &ModalSet,
+    nm: &Newmark,
+    stations: &Stations,
+    speed: f64,
+    out: &mut [RailMotion],
+) {
+    for &j in &stations.loaded {
+        let points = stations.on_span(j);
+        let b = set.block(j);
+        let (q_new, q, v) = (&set.q_new[b.clone()], &set.q[b.clone()], &set.v[b]);
+        for start in points.clone().step_by(LANES) {
+            let (mut u, mut ut, mut ux) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+            for n in 0..set.modes {
+                let (sin, dsin) = stations.shapes_of_mode(n);
+                let (sin, dsin) = (&sin[start..start + LANES], &dsin[start..start + LANES]);
+                // Modal velocity at the end of the step from the Newmark rule.
+                let (qn, vn) = (q_new[n], nm.velocity_from(q[n], v[n], q_new[n]));
+                for i in 0..LANES {
+                    u[i] += qn * sin[i];
+                    ux[i] += qn * dsin[i];
+                    ut[i] += vn * sin[i];
+                }
+            }
+            for i in 0..LANES.min(points.end - start) {
+                let m = &mut out[start + i];
+                m.disp_m += u[i];
+                m.rate_m_per_s += ut[i] + speed * ux[i];
+            }
+        }
     }
 }

@@ -97,27 +97,13 @@ impl Stations {
         let modes = self.modes;
         let (sin, sin_t, dsin_t) = (&mut self.sin, &mut self.sin_t, &mut self.dsin_t);
         let (now, turn) = (&mut self.now[..k], &self.turn[..k]);
-        self.isa.run(|| {
-            now.copy_from_slice(turn);
-            for n in 0..modes {
-                let scale = (n + 1) as f64 * PI / l;
-                let (st, dt) = (
-                    &mut sin_t[n * stride..][..k],
-                    &mut dsin_t[n * stride..][..k],
-                );
-                for p in 0..k {
-                    let ((s, c), (s1, c1)) = (now[p], turn[p]);
-                    st[p] = s;
-                    dt[p] = scale * c;
-                    now[p] = (s * c1 + c * s1, c * c1 - s * s1);
-                }
-            }
-            for p in 0..k {
-                for n in 0..modes {
-                    sin[p * modes + n] = sin_t[n * stride + p];
-                }
-            }
-        });
+        let shapes = Shapes {
+            modes,
+            stride,
+            span_length_m: l,
+        };
+        self.isa
+            .run(|| shapes.rotate(now, turn, sin, sin_t, dsin_t));
     }
 
     /// Row length of the mode-major shapes: the points and room to read a full lane group from
@@ -148,5 +134,47 @@ impl Stations {
 
     pub(super) fn shape(&self, p: usize) -> &[f64] {
         &self.sin[p * self.modes..(p + 1) * self.modes]
+    }
+}
+
+/// The mode shapes' layout, for [`Shapes::rotate`].
+struct Shapes {
+    modes: usize,
+    stride: usize,
+    span_length_m: f64,
+}
+
+impl Shapes {
+    /// From each point's (sin θ, cos θ) in `turn`: sin nθ into `sin` (point-major) and `sin_t`,
+    /// (nπ/L) cos nθ into `dsin_t` (mode-major), by rotation.
+    #[inline(always)]
+    fn rotate(
+        &self,
+        now: &mut [(f64, f64)],
+        turn: &[(f64, f64)],
+        sin: &mut [f64],
+        sin_t: &mut [f64],
+        dsin_t: &mut [f64],
+    ) {
+        let (k, modes, stride) = (turn.len(), self.modes, self.stride);
+        now.copy_from_slice(turn);
+        for n in 0..modes {
+            let scale = (n + 1) as f64 * PI / self.span_length_m;
+            let (st, dt) = (
+                &mut sin_t[n * stride..][..k],
+                &mut dsin_t[n * stride..][..k],
+            );
+            for p in 0..k {
+                let ((s, c), (s1, c1)) = (now[p], turn[p]);
+                st[p] = s;
+                dt[p] = scale * c;
+                now[p] = (s * c1 + c * s1, c * c1 - s * s1);
+            }
+        }
+        for p in 0..k {
+            for n in 0..modes {
+                sin[p * modes + n] = sin_t[n * stride + p];
+            }
+        }
     }
 }

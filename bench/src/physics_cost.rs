@@ -1,0 +1,190 @@
+//! What the physics costs a 10 kHz loop: `maglev-plant run --period-us 100 --rt --dma-latency`
+//! with the physics stepped and not (`--no-physics`), interleaved round by round, their deadline
+//! misses compared (`ratios.misses_10khz_physics_on_vs_off`); beside them, when it is installed,
+//! cyclictest at the same interval under SCHED_FIFO 80 with /dev/cpu_dma_latency held at 0: the
+//! fraction of its wake-ups later than a period, the machine's own floor.
+
+use crate::bins::Bins;
+use crate::loop_runs::{self, LoopSpec};
+use crate::pacing::{find_cyclictest, run_cyclictest, Cyclic};
+use crate::report::Table;
+use anyhow::Result;
+use serde::Serialize;
+use serde_json::{json, Value};
+use std::path::Path;
+
+pub const PERIOD_US: u64 = 100;
+
+/// One variant's totals over the rounds.
+#[derive(Debug, Default, Clone, Serialize)]
+pub struct Side {
+    pub cycles: u64,
+    pub deadline_misses: u64,
+    pub late_wakeups: u64,
+    pub overruns: u64,
+    /// Misses per round, in order.
+    pub misses_per_round: Vec<u64>,
+    /// Whether the plant got SCHED_FIFO (and /dev/cpu_dma_latency) in every round.
+    pub sched_fifo: bool,
+    pub cpu_dma_latency: bool,
+    /// The plant's per-period work at this rate, p50 / p99 (ns), from its reports.
+    pub plant_step_p50_ns: u64,
+    pub plant_step_p99_ns: u64,
+}
+
+impl Side {
+    fn miss_fraction(&self) -> f64 {
+        self.deadline_misses as f64 / self.cycles.max(1) as f64
+    }
+}
+
+pub struct PhysicsCost {
+    pub on: Side,
+    pub off: Side,
+    pub cyclictest: Result<Cyclic, String>,
+    pub rounds: usize,
+    pub seconds: f64,
+}
+
+pub fn measure(bins: &Bins, rounds: usize, seconds: f64, work: &Path) -> Result<PhysicsCost> {
+    let mut sides = [Side::default(), Side::default()].map(|mut s| {
+        (s.sched_fifo, s.cpu_dma_latency) = (true, true);
+        s
+    });
+    for r in 0..rounds {
+        for (physics, side) in [true, false].into_iter().zip(sides.iter_mut()) {
+            eprintln!(
+                "  round {}/{rounds}: 10 kHz --rt, physics {} ({seconds:.1} s)",
+                r + 1,
+                if physics { "on" } else { "off" }
+            );
+            let spec = LoopSpec {
+                physics,
+                event: false,
+                period_us: PERIOD_US,
+                waiting: "hybrid",
+                rt: true,
+            };
+            let dir = work.join(format!("physics-{}", if physics { "on" } else { "off" }));
+            let run = loop_runs::run(bins, &spec, seconds, &dir)?;
+            let (l, rt) = (&run.report.loop_, &run.report.processes.plant_rt);
+            side.cycles += l.cycles;
+            side.deadline_misses += l.deadline_misses;
+            side.late_wakeups += l.late_wakeups;
+            side.overruns += l.overruns;
+            side.misses_per_round.push(l.deadline_misses);
+            side.sched_fifo &= rt.sched_fifo;
+            side.cpu_dma_latency &= rt.cpu_dma_latency;
+            side.plant_step_p50_ns = side.plant_step_p50_ns.max(l.plant_step_ns.p50);
+            side.plant_step_p99_ns = side.plant_step_p99_ns.max(l.plant_step_ns.p99);
+        }
+    }
+    let [on, off] = sides;
+    let cyclictest = match find_cyclictest() {
+        Some(bin) => {
+            let secs = seconds.ceil().max(1.0) as u64;
+            eprintln!("  cyclictest -i {PERIOD_US} -p 80 ({secs} s)");
+            let log = work.join("cyclictest-physics.log");
+            run_cyclictest(&bin, PERIOD_US, secs, &["-p", "80"], &log).map_err(|e| format!("{e:#}"))
+        }
+        None => Err(
+            "cyclictest is not installed (not on PATH): `apt-get install rt-tests` provides it"
+                .into(),
+        ),
+    };
+    Ok(PhysicsCost {
+        on,
+        off,
+        cyclictest,
+        rounds,
+        seconds,
+    })
+}
+
+impl PhysicsCost {
+    /// Misses per period with physics over misses per period without; 1 when neither missed,
+    /// infinite when only the physics did.
+    pub fn ratio(&self) -> f64 {
+        match (self.on.miss_fraction(), self.off.miss_fraction()) {
+            (on, off) if off > 0.0 => on / off,
+            (on, _) if on > 0.0 => f64::INFINITY,
+            _ => 1.0,
+        }
+    }
+
+    pub fn cyclictest_late_fraction(&self) -> Option<f64> {
+        self.cyclictest
+            .as_ref()
+            .ok()
+            .and_then(|c| c.fraction_later_than(PERIOD_US))
+    }
+
+    pub fn table(&self) -> String {
+        let mut t = Table::new(&[
+            "physics",
+            "cycles",
+            "deadline misses",
+            "per round",
+            "late wake-ups",
+            "overruns",
+            "plant step p50 / p99 µs",
+            "SCHED_FIFO / dma",
+        ]);
+        for (name, s) in [("on", &self.on), ("off", &self.off)] {
+            t.row(vec![
+                name.into(),
+                s.cycles.to_string(),
+                format!("{} ({:.3} %)", s.deadline_misses, 100.0 * s.miss_fraction()),
+                s.misses_per_round
+                    .iter()
+                    .map(u64::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                s.late_wakeups.to_string(),
+                s.overruns.to_string(),
+                format!(
+                    "{:.1} / {:.1}",
+                    s.plant_step_p50_ns as f64 / 1e3,
+                    s.plant_step_p99_ns as f64 / 1e3
+                ),
+                format!("{} / {}", s.sched_fifo, s.cpu_dma_latency),
+            ]);
+        }
+        let cyc = match (&self.cyclictest, self.cyclictest_late_fraction()) {
+            (Ok(c), Some(f)) => format!(
+                "cyclictest at {PERIOD_US} µs (SCHED_FIFO 80, /dev/cpu_dma_latency 0): {:.3} % of {} wake-ups later than a period (max {} µs).",
+                100.0 * f,
+                c.samples,
+                c.max_us
+            ),
+            (Ok(_), None) => "cyclictest printed no histogram.".into(),
+            (Err(why), _) => why.clone(),
+        };
+        format!(
+            "{}\nMisses with physics / without (per period): {:.2}×. {cyc}\n",
+            t.render(),
+            self.ratio()
+        )
+    }
+
+    pub fn json(&self) -> Value {
+        json!({
+            "period_us": PERIOD_US,
+            "rounds": self.rounds,
+            "seconds_per_variant_per_round": self.seconds,
+            "command": "maglev-plant run --period-us 100 --rt --dma-latency [--no-physics] --duration D --quiet --no-timeseries",
+            "physics_on": self.on,
+            "physics_off": self.off,
+            "cyclictest": match &self.cyclictest {
+                Ok(c) => json!({
+                    "available": true,
+                    "command": c.command,
+                    "samples": c.samples,
+                    "max_us": c.max_us,
+                    "later_than_period_fraction": self.cyclictest_late_fraction(),
+                }),
+                Err(why) => json!({"available": false, "note": why}),
+            },
+        })
+    }
+}
