@@ -160,9 +160,13 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
     let cases = step_cases(cli.quick);
     let steps = if cli.quick { 3000 } else { 20_000 };
     eprintln!("maglev-bench step: {} cases × {steps} steps", cases.len());
-    // Quick: the car just onto the guideway; full: three quarters along (the worst case).
+    // The two MG-2 cases of the targets (first) three quarters along the crossing, where most
+    // spans have been passed (the worst case); the rest of the grid there too, but in --quick
+    // with the car just onto the guideway (its long guideways would take minutes to reach).
+    let (targets, grid) = cases.split_at(2);
+    let mut results = step_cost::measure(targets, steps, 500, 0.75)?;
     let late = if cli.quick { 0.0 } else { 0.75 };
-    let results = step_cost::measure(&cases, steps, 500, late)?;
+    results.extend(step_cost::measure(grid, steps, 500, late)?);
     let mut t = report::Table::new(&[
         "model",
         "K",
@@ -242,9 +246,10 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
     out.section(
         "Plant step cost",
         &format!(
-            "{}\n(window from {:.0} % of the crossing, {steps} steps per case; rate: the loop rate at which the step takes half the period; plot: {})\n\nLinear fit of the mean against modes × spans, per K:\n\n{}",
+            "{}\n(window from {:.0} % of the crossing for the first two, {:.0} % for the others; {steps} steps per case; rate: the loop rate at which the step takes half the period; period work: the step, the observation and the time-history row copied into the spool, as the loop does them; plot: {})\n\nLinear fit of the mean against modes × spans, per K:\n\n{}",
             t.render(),
             100.0 * results[0].window_start,
+            100.0 * results[2].window_start,
             svg.as_deref().unwrap_or("none written"),
             ft.render()
         ),
@@ -260,6 +265,22 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
         ),
         mg2.mean_ns <= 20_000.0,
     );
+    for r in &results[..2] {
+        let w = &r.period_work;
+        out.target(
+            &format!(
+                "plant per-period work (step, observation, row), {} MG-2, 80 spans, 20 modes",
+                r.case.model.name()
+            ),
+            "p50 ≤ 5 µs, p99 ≤ 15 µs",
+            format!(
+                "p50 {:.2} µs, p99 {:.2} µs",
+                w.p50_ns as f64 / 1e3,
+                w.p99_ns as f64 / 1e3
+            ),
+            w.p50_ns <= 5_000 && w.p99_ns <= 15_000,
+        );
+    }
     let ems = &results[1];
     let ratio = ems.mean_ns / mg2.mean_ns;
     out.target(

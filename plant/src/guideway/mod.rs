@@ -133,8 +133,10 @@ pub struct Guideway {
     defer: bool,
     lateral: Vec<Lateral>,
     ahead: Vec<AheadRun>,
-    /// Spans with a value at midspan this step: lateral live or vertical moving.
+    /// Spans with a value at midspan this step: lateral live or vertical moving, ascending.
     in_view: Vec<usize>,
+    /// Scratch: the spans a step touches, those in view and those loaded, ascending.
+    active: Vec<usize>,
     /// Steps committed.
     step: u64,
 }
@@ -172,6 +174,7 @@ impl Guideway {
             lateral: vec![Lateral::Live; params.spans],
             ahead: vec![AheadRun::default(); params.spans],
             in_view: (0..params.spans).collect(),
+            active: Vec::with_capacity(params.spans),
             step: 0,
         }
     }
@@ -206,7 +209,7 @@ impl Guideway {
             self.ahead[j] = run;
             self.lateral[j] = Lateral::Ahead;
         }
-        self.update_view();
+        self.rebuild_view();
     }
 
     /// Steps span `j`'s lateral modes, from `state` at step `from`, to step `to` under the ground
@@ -329,13 +332,26 @@ impl Guideway {
         &self.in_view
     }
 
-    fn update_view(&mut self) {
-        self.in_view.clear();
-        for j in 0..self.lateral.len() {
-            if self.lateral[j] == Lateral::Live || self.vertical[j] == Vertical::Moving {
-                self.in_view.push(j);
+    fn shows(&self, j: usize) -> bool {
+        self.lateral[j] == Lateral::Live || self.vertical[j] == Vertical::Moving
+    }
+
+    /// `in_view` from every span's state.
+    fn rebuild_view(&mut self) {
+        self.in_view = (0..self.lateral.len()).filter(|&j| self.shows(j)).collect();
+    }
+
+    /// `active`: the spans in view and those `stations` load. A span only comes into view by
+    /// being loaded, so a step need look at no other.
+    fn gather_active(&mut self, stations: &Stations) {
+        self.active.clear();
+        self.active.extend_from_slice(&self.in_view);
+        for &j in &stations.loaded {
+            if !self.in_view.contains(&j) {
+                self.active.push(j);
             }
         }
+        self.active.sort_unstable();
     }
 
     /// Span `j` (0-based) will be read every step (a recorded midspan): keep stepping it.
@@ -361,7 +377,7 @@ impl Guideway {
                 self.ahead[j] = AheadRun::default();
             }
         }
-        self.update_view();
+        self.rebuild_view();
     }
 
     /// Spans whose lateral motion is computed apart from the loop at this step (ahead of the car
@@ -402,6 +418,7 @@ impl Guideway {
     ) {
         let l = self.params.span_length_m;
         let spans = self.params.spans;
+        self.gather_active(stations);
         let mut next = 0;
         let mut sample = |support: &mut [GroundSample], s: usize| {
             if s >= next {
@@ -410,11 +427,9 @@ impl Guideway {
             }
         };
         sample(&mut self.support, 0);
-        for j in 0..spans {
-            if self.lateral[j] == Lateral::Live || stations.loaded.contains(&j) {
-                sample(&mut self.support, j);
-                sample(&mut self.support, j + 1);
-            }
+        for &j in &self.active {
+            sample(&mut self.support, j);
+            sample(&mut self.support, j + 1);
         }
         sample(&mut self.support, spans);
     }
@@ -436,10 +451,12 @@ impl Guideway {
         for &j in &stations.loaded {
             self.vertical[j] = Vertical::Moving;
         }
+        self.gather_active(stations);
+        let active = std::mem::take(&mut self.active);
         let mut loaded = stations.loaded.iter().peekable();
         self.lat.q_free.clear();
         let mut force = std::mem::take(&mut self.force);
-        for j in 0..self.params.spans {
+        for &j in &active {
             let is_loaded = loaded.next_if_eq(&&j).is_some();
             if !is_loaded && self.lateral[j] != Lateral::Live {
                 continue;
@@ -457,7 +474,7 @@ impl Guideway {
         self.force = force;
         let mut loaded = stations.loaded.iter().peekable();
         self.vert.q_free.clear();
-        for j in 0..self.params.spans {
+        for &j in &active {
             if loaded.next_if_eq(&&j).is_some() {
                 self.vert.predict(isa, &nm, j, &self.silence);
                 let b = self.vert.block(j);
@@ -466,6 +483,7 @@ impl Guideway {
                 self.vert.advance(isa, &nm, j, &self.silence);
             }
         }
+        self.active = active;
     }
 
     /// Stage 2: sets the loaded spans' end-of-step displacement for point forces `force_n` (N,
@@ -542,12 +560,14 @@ impl Guideway {
         } else {
             0
         };
-        for j in 0..behind {
+        // The spans of this step (set by `predict`): only they can have changed.
+        let active = std::mem::take(&mut self.active);
+        for &j in active.iter().take_while(|&&j| j < behind) {
             if self.defer && !self.watched[j] && self.lateral[j] == Lateral::Live {
                 self.lateral[j] = Lateral::Behind { since: self.step };
             }
         }
-        for j in 0..self.params.spans {
+        for &j in &active {
             if self.vertical[j] != Vertical::Moving {
                 continue;
             }
@@ -564,7 +584,10 @@ impl Guideway {
                 self.vertical[j] = Vertical::Retired;
             }
         }
-        self.update_view();
+        let mut view = std::mem::take(&mut self.in_view);
+        view.clear();
+        view.extend(active.iter().copied().filter(|&j| self.shows(j)));
+        (self.in_view, self.active) = (view, active);
     }
 
     /// Vertical displacement and acceleration at midspan of span `j`, from its state.
