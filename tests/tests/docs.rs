@@ -343,3 +343,38 @@ fn model_md_ems_poles_are_what_params_prints() {
         "docs/MODEL.md §7.4's table should be (from params --model ems --json):\n{t}"
     );
 }
+
+/// The README's "Numbers" are those of the committed bench run: every table row and every
+/// machine line of the section is a line of bench-results/latest.md, and every figure the prose
+/// around them quotes (in bold) is in it too.
+#[test]
+fn readme_numbers_are_the_committed_bench_run() {
+    let text = readme();
+    let start = text.find("## Numbers").expect("a Numbers section");
+    let rest = &text[start + 10..];
+    let section = &rest[..rest.find("\n## ").unwrap_or(rest.len())];
+    let bench = std::fs::read_to_string(root().join("bench-results/latest.md"))
+        .expect("bench-results/latest.md");
+    let lines: std::collections::HashSet<&str> = bench.lines().map(str::trim_end).collect();
+    let mut checked = 0;
+    for line in section.lines().map(str::trim_end) {
+        if line.starts_with("| ") || line.contains(" vCPUs, kernel ") {
+            assert!(
+                lines.contains(line),
+                "README.md's line is not in bench-results/latest.md:\n{line}"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 20, "only {checked} lines checked");
+    for bold in section.split("**").skip(1).step_by(2) {
+        for figure in bold.split(|c: char| !(c.is_ascii_digit() || c == '.')) {
+            if figure.chars().any(|c| c.is_ascii_digit()) {
+                assert!(
+                    bench.contains(figure),
+                    "README.md quotes {figure} (in **{bold}**), which bench-results/latest.md does not hold"
+                );
+            }
+        }
+    }
+}
