@@ -11,7 +11,7 @@ use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
 use maglev_plant::observe::Observer;
 use maglev_plant::observe::TimeRow;
-use maglev_plant_app::output::timeseries::CsvWords;
+use maglev_plant_app::output::timeseries::CsvRows;
 use maglev_plant_app::rig::spool::Spool;
 use maglev_shared::params::ModelKind;
 use maglev_shared::scenario::{Scenario, VehicleKind};
@@ -79,7 +79,7 @@ struct Runner {
     case: Case,
     lp: ClosedLoop,
     observer: Observer,
-    rows: Spool<CsvWords<std::io::Sink>>,
+    rows: Spool<CsvRows<std::io::Sink>>,
     step_ns: Vec<u64>,
     work_ns: Vec<u64>,
     law_ns: u64,
@@ -99,7 +99,7 @@ impl Runner {
         let lp = ClosedLoop::new(Model::build(&scenario)?)?;
         let observer = Observer::new(lp.sim(), Some(1));
         let spans = observer.record_spans();
-        let csv = CsvWords::new(std::io::sink(), spans)?;
+        let csv = CsvRows::new(std::io::sink(), spans)?;
         let rows = Spool::new(csv, TimeRow::word_count(spans.len()))?;
         Ok(Self {
             case,

@@ -82,9 +82,9 @@ impl TimeRow {
         CAR_WORDS + 5 * spans
     }
 
-    /// The row as plain words, every value exact (counts and flags as small integers), for the
-    /// real-time loop to copy into its spool and the writer thread to format
-    /// ([`TimeRow::read_words`]): the loop never formats a number.
+    /// The row as plain words, every value exact (counts and flags as small integers), in the
+    /// order of `timeseries.csv`'s columns (docs/OUTPUTS.md): the real-time loop copies them into
+    /// its spool and the writer thread formats them, so the loop never formats a number.
     pub fn to_words(&self, out: &mut Vec<f64>) {
         let r = &self.reading;
         out.extend_from_slice(&[
@@ -104,52 +104,21 @@ impl TimeRow {
             r.offset_y_max,
             r.voltage_mean,
             r.current_mean,
-            f64::from(u8::from(r.contact)),
             self.lateral_force_n,
             self.yaw_moment_nm,
+            f64::from(u8::from(r.contact)),
             f64::from(self.step.iterations),
             self.step.residual_n,
-            f64::from(u8::from(self.step.converged)),
-            f64::from(self.step.saturated),
             self.ug_support1_m,
         ]);
         for m in &self.spans {
             out.extend_from_slice(&[m.uz, m.az, m.uy, m.uy_rel, m.ay]);
         }
     }
-
-    /// Reads a row back from [`TimeRow::to_words`]'s words; `self.spans` must already have the
-    /// row's number of spans.
-    pub fn read_words(&mut self, w: &[f64]) {
-        let r = &mut self.reading;
-        [self.t_s, self.x_front_m] = [w[0], w[1]];
-        self.car_u.copy_from_slice(&w[2..6]);
-        [self.a_lc_m_s2, self.a_vc_m_s2, r.a_l, r.a_v] = [w[6], w[7], w[8], w[9]];
-        [r.gap_z_min, r.gap_z_max, r.offset_y_min, r.offset_y_max] = [w[10], w[11], w[12], w[13]];
-        [r.voltage_mean, r.current_mean] = [w[14], w[15]];
-        r.contact = w[16] != 0.0;
-        [self.lateral_force_n, self.yaw_moment_nm] = [w[17], w[18]];
-        self.step = StepReport {
-            iterations: w[19] as u32,
-            residual_n: w[20],
-            converged: w[21] != 0.0,
-            saturated: w[22] as u32,
-        };
-        self.ug_support1_m = w[23];
-        for (m, v) in self.spans.iter_mut().zip(w[CAR_WORDS..].chunks_exact(5)) {
-            *m = Midspan {
-                uz: v[0],
-                az: v[1],
-                uy: v[2],
-                uy_rel: v[3],
-                ay: v[4],
-            };
-        }
-    }
 }
 
 /// Words of a row before its spans.
-const CAR_WORDS: usize = 24;
+pub const CAR_WORDS: usize = 22;
 
 /// Accumulates the summary and, when asked, the time history's rows. Call
 /// [`Observer::observe`] once before the first step and after every step.
@@ -315,55 +284,37 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_row_comes_back_from_its_words_unchanged() {
-        let mut row = TimeRow {
+    fn a_row_has_its_word_count_and_keeps_every_value_exact() {
+        let row = TimeRow {
             t_s: 1.25,
-            x_front_m: -3.5,
             car_u: [1e-3, -2e-4, 3e-5, f64::MIN_POSITIVE],
-            a_lc_m_s2: 0.1,
-            a_vc_m_s2: -0.2,
             reading: CarReading {
-                a_l: 0.3,
-                a_v: 0.4,
                 gap_z_min: f64::NAN,
-                gap_z_max: 0.02,
-                offset_y_min: -0.01,
-                offset_y_max: 0.011,
-                voltage_mean: 25.0,
-                current_mean: 13.5,
                 contact: true,
+                ..CarReading::default()
             },
-            lateral_force_n: -3001.66,
-            yaw_moment_nm: 7.0,
             step: StepReport {
                 iterations: 3,
-                residual_n: 1e-9,
-                converged: false,
-                saturated: 16,
+                ..StepReport::default()
             },
             ug_support1_m: 2e-3,
             spans: vec![
                 Midspan {
-                    uz: -1e-2,
-                    az: 0.5,
-                    uy: 1e-5,
                     uy_rel: -0.0,
-                    ay: f64::NAN,
+                    ay: 7.5,
+                    ..Midspan::default()
                 };
                 2
             ],
+            ..TimeRow::default()
         };
         let mut words = Vec::new();
         row.to_words(&mut words);
         assert_eq!(words.len(), TimeRow::word_count(2));
-        let mut back = TimeRow {
-            spans: vec![Midspan::default(); 2],
-            ..TimeRow::default()
-        };
-        back.read_words(&words);
-        // Debug shows every bit that matters (NaN as NaN, −0 as −0).
-        assert_eq!(format!("{back:?}"), format!("{row:?}"));
-        row.reading.contact = false;
-        assert_ne!(format!("{back:?}"), format!("{row:?}"));
+        assert_eq!(words[5].to_bits(), f64::MIN_POSITIVE.to_bits());
+        assert!(words[10].is_nan());
+        assert_eq!((words[18], words[19]), (1.0, 3.0));
+        assert_eq!(words[CAR_WORDS + 3].to_bits(), (-0.0f64).to_bits());
+        assert_eq!(words[CAR_WORDS + 5 + 4], 7.5);
     }
 }

@@ -3,32 +3,51 @@
 use maglev_plant::observe::TimeRow;
 use std::fmt::Write as _;
 
-/// The car's columns. Span columns follow, five per recorded span j: `span{j}_uz_mid_m,
+/// How a column's value is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Text {
+    /// Shortest round-trip decimal (`{}`).
+    Plain,
+    /// Shortest round-trip scientific (`{:e}`).
+    Exp,
+    /// A count or a flag, as an integer.
+    Count,
+}
+
+use Text::{Count, Exp, Plain};
+
+/// The car's columns, in the order of [`TimeRow::to_words`]'s words, and how each is written.
+/// Span columns follow, five per recorded span j (scientific): `span{j}_uz_mid_m,
 /// span{j}_az_mid_m_s2, span{j}_uy_mid_m, span{j}_uy_rel_mid_m, span{j}_ay_mid_m_s2`.
-pub const CAR_COLUMNS: &[&str] = &[
-    "t_s",
-    "x_front_m",
-    "u_lc_m",
-    "theta_z_rad",
-    "u_vc_m",
-    "theta_y_rad",
-    "a_lc_m_s2",
-    "a_vc_m_s2",
-    "a_l_m_s2",
-    "a_v_m_s2",
-    "gap_z_min_m",
-    "gap_z_max_m",
-    "offset_y_min_m",
-    "offset_y_max_m",
-    "voltage_mean_v",
-    "current_mean_a",
-    "lateral_force_n",
-    "yaw_moment_nm",
-    "contact",
-    "iterations",
-    "residual_n",
-    "ug_support1_m",
+const CAR: [(&str, Text); maglev_plant::observe::CAR_WORDS] = [
+    ("t_s", Plain),
+    ("x_front_m", Plain),
+    ("u_lc_m", Exp),
+    ("theta_z_rad", Exp),
+    ("u_vc_m", Exp),
+    ("theta_y_rad", Exp),
+    ("a_lc_m_s2", Exp),
+    ("a_vc_m_s2", Exp),
+    ("a_l_m_s2", Exp),
+    ("a_v_m_s2", Exp),
+    ("gap_z_min_m", Exp),
+    ("gap_z_max_m", Exp),
+    ("offset_y_min_m", Exp),
+    ("offset_y_max_m", Exp),
+    ("voltage_mean_v", Plain),
+    ("current_mean_a", Plain),
+    ("lateral_force_n", Plain),
+    ("yaw_moment_nm", Plain),
+    ("contact", Count),
+    ("iterations", Count),
+    ("residual_n", Exp),
+    ("ug_support1_m", Exp),
 ];
+
+/// The car's column names (docs/OUTPUTS.md).
+pub fn car_columns() -> impl Iterator<Item = &'static str> {
+    CAR.iter().map(|c| c.0)
+}
 
 /// The quantities of each recorded span, in column order.
 pub const SPAN_QUANTITIES: [&str; 5] = [
@@ -41,7 +60,7 @@ pub const SPAN_QUANTITIES: [&str; 5] = [
 
 /// The header line (with its newline) for rows carrying `record_spans`.
 pub fn header(record_spans: &[usize]) -> String {
-    let mut h = CAR_COLUMNS.join(",");
+    let mut h = car_columns().collect::<Vec<_>>().join(",");
     for j in record_spans {
         for q in SPAN_QUANTITIES {
             let _ = write!(h, ",span{j}_{q}");
@@ -51,41 +70,18 @@ pub fn header(record_spans: &[usize]) -> String {
     h
 }
 
-/// Appends one row (with its newline) to `line`.
-pub fn format_row(row: &TimeRow, line: &mut String) {
-    let r = &row.reading;
-    let _ = write!(
-        line,
-        "{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{},{:e},{:e}",
-        row.t_s,
-        row.x_front_m,
-        row.car_u[0],
-        row.car_u[1],
-        row.car_u[2],
-        row.car_u[3],
-        row.a_lc_m_s2,
-        row.a_vc_m_s2,
-        r.a_l,
-        r.a_v,
-        r.gap_z_min,
-        r.gap_z_max,
-        r.offset_y_min,
-        r.offset_y_max,
-        r.voltage_mean,
-        r.current_mean,
-        row.lateral_force_n,
-        row.yaw_moment_nm,
-        u8::from(r.contact),
-        row.step.iterations,
-        row.step.residual_n,
-        row.ug_support1_m,
-    );
-    for m in &row.spans {
-        let _ = write!(
-            line,
-            ",{:e},{:e},{:e},{:e},{:e}",
-            m.uz, m.az, m.uy, m.uy_rel, m.ay
-        );
+/// Appends one row (with its newline), given as [`TimeRow::to_words`]'s words, to `line`.
+pub fn format_words(words: &[f64], line: &mut String) {
+    let texts = CAR.iter().map(|c| c.1).chain(std::iter::repeat(Exp));
+    for (i, (&w, text)) in words.iter().zip(texts).enumerate() {
+        if i > 0 {
+            line.push(',');
+        }
+        let _ = match text {
+            Plain => write!(line, "{w}"),
+            Exp => write!(line, "{w:e}"),
+            Count => write!(line, "{}", w as u64),
+        };
     }
     line.push('\n');
 }
@@ -94,6 +90,8 @@ pub fn format_row(row: &TimeRow, line: &mut String) {
 pub struct CsvRows<W: std::io::Write> {
     out: W,
     line: String,
+    words: Vec<f64>,
+    row_words: usize,
 }
 
 impl<W: std::io::Write> CsvRows<W> {
@@ -102,13 +100,28 @@ impl<W: std::io::Write> CsvRows<W> {
         Ok(Self {
             out,
             line: String::with_capacity(1024),
+            words: Vec::with_capacity(TimeRow::word_count(record_spans.len())),
+            row_words: TimeRow::word_count(record_spans.len()),
         })
     }
 
     pub fn write(&mut self, row: &TimeRow) -> std::io::Result<()> {
-        self.line.clear();
-        format_row(row, &mut self.line);
-        self.out.write_all(self.line.as_bytes())
+        let mut words = std::mem::take(&mut self.words);
+        words.clear();
+        row.to_words(&mut words);
+        let written = self.write_words(&words);
+        self.words = words;
+        written
+    }
+
+    /// Formats the whole rows in `words` ([`TimeRow::to_words`]'s, one after another).
+    pub fn write_words(&mut self, words: &[f64]) -> std::io::Result<()> {
+        for w in words.chunks_exact(self.row_words) {
+            self.line.clear();
+            format_words(w, &mut self.line);
+            self.out.write_all(self.line.as_bytes())?;
+        }
+        Ok(())
     }
 
     pub fn into_inner(self) -> W {
@@ -116,35 +129,42 @@ impl<W: std::io::Write> CsvRows<W> {
     }
 }
 
-/// Rows arriving as raw words ([`TimeRow::to_words`]), formatted as they come: the time history
-/// the real-time loop spools to its writer thread.
-pub struct CsvWords<W: std::io::Write> {
-    rows: CsvRows<W>,
-    row: TimeRow,
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-impl<W: std::io::Write> CsvWords<W> {
-    pub fn new(out: W, record_spans: &[usize]) -> std::io::Result<Self> {
-        Ok(Self {
-            rows: CsvRows::new(out, record_spans)?,
-            row: TimeRow {
-                spans: vec![Default::default(); record_spans.len()],
-                ..TimeRow::default()
-            },
-        })
+    /// docs/OUTPUTS.md lists the car columns the code writes, in the order it writes them.
+    #[test]
+    fn outputs_md_lists_the_car_columns_in_order() {
+        let doc = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../docs/OUTPUTS.md"
+        ))
+        .unwrap();
+        let start = doc.find("### Car columns").unwrap();
+        let table = &doc[start..doc[start..].find("\n### ").unwrap() + start];
+        let listed: Vec<&str> = table
+            .lines()
+            .filter_map(|l| l.strip_prefix("| `"))
+            .flat_map(|l| l.split(" |").next().unwrap().split(", "))
+            .map(|c| c.trim_matches('`'))
+            .collect();
+        assert_eq!(listed, car_columns().collect::<Vec<_>>());
     }
 
-    /// Formats the whole rows in `words`.
-    pub fn write_words(&mut self, words: &[f64]) -> std::io::Result<()> {
-        let n = TimeRow::word_count(self.row.spans.len());
-        for w in words.chunks_exact(n) {
-            self.row.read_words(w);
-            self.rows.write(&self.row)?;
-        }
-        Ok(())
-    }
-
-    pub fn into_inner(self) -> W {
-        self.rows.into_inner()
+    /// A row's text: each column as its kind says, the spans in scientific notation.
+    #[test]
+    fn words_are_written_as_their_columns_say() {
+        let mut words = vec![0.5, 12.0];
+        words.extend([2e-2; 12]);
+        words.extend([25.0, 13.5, -3001.66, 0.0, 1.0, 3.0, 1e-9, -0.0]);
+        words.extend([f64::NAN, 1.5, 0.0, -1e-5, 2.0]);
+        let mut line = String::new();
+        format_words(&words, &mut line);
+        let e = "2e-2,".repeat(12);
+        assert_eq!(
+            line,
+            format!("0.5,12,{e}25,13.5,-3001.66,0,1,3,1e-9,-0e0,NaN,1.5e0,0e0,-1e-5,2e0\n")
+        );
     }
 }

@@ -24,7 +24,7 @@ use super::spool::Spool;
 use super::status::{rss_kb, Monitor, Status};
 use super::supervisor::SupervisorThread;
 use super::RigError;
-use crate::output::timeseries::CsvWords;
+use crate::output::timeseries::CsvRows;
 use maglev_controller::ControlLaw;
 use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
@@ -184,7 +184,7 @@ struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
     monitor: Monitor,
     sim: Simulation,
     observer: Observer,
-    rows: Option<Spool<CsvWords<W>>>,
+    rows: Option<Spool<CsvRows<W>>>,
     sample: StateSample,
     /// The plant-side backup law runs in the shadow of the controller, on the same samples.
     backup: ControlLaw,
@@ -297,7 +297,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         let mut rows = match csv {
             Some(w) => {
                 let spans = observer.record_spans();
-                let csv = CsvWords::new(w, spans)?;
+                let csv = CsvRows::new(w, spans)?;
                 Some(Spool::new(csv, TimeRow::word_count(spans.len()))?)
             }
             None => None,
@@ -496,6 +496,8 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
 
     /// The supervisor's faults due at this period (kill, restart).
     fn inject_faults(&mut self, seq: u64) {
+        // Collected (the plan is changed below): a period with no fault action collects nothing
+        // and allocates nothing; only a fault's own period may.
         for (i, action) in self.plan.actions_at(seq).collect::<Vec<_>>() {
             let now = self.clock.now_ns();
             match action {

@@ -7,7 +7,7 @@
 //! writer on the loop would stall it for the whole flush, and its buffer's pages, touched for the
 //! first time minutes into the run, read as memory growth.
 
-use crate::output::timeseries::CsvWords;
+use crate::output::timeseries::CsvRows;
 use maglev_plant::observe::TimeRow;
 use std::io;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
@@ -27,7 +27,7 @@ pub trait Drain: Send + 'static {
 }
 
 /// The time history's CSV: formatted on the writer thread, flushed at the end.
-impl<W: io::Write + Send + 'static> Drain for CsvWords<W> {
+impl<W: io::Write + Send + 'static> Drain for CsvRows<W> {
     type Output = W;
     fn drain(&mut self, words: &[f64]) -> io::Result<()> {
         self.write_words(words)
