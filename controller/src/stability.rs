@@ -304,6 +304,411 @@ mod tests {
         assert!(z.iter().any(|z| z.norm() > 1.0 + 1e-6));
     }
 
+    /// One car's two loops with Table 3's gains: heave (g) and pitch (ρ g).
+    struct Car {
+        name: &'static str,
+        kp: f64,
+        ki: f64,
+        rho: f64,
+        two_kappa0: f64,
+    }
+
+    impl Car {
+        fn both() -> [Car; 2] {
+            [(VehiclePreset::Mg1, "MG-1"), (VehiclePreset::Mg2, "MG-2")].map(|(preset, name)| {
+                let c = ControlParams::preset(preset, GainSet::Paper);
+                let v = VehicleParams::preset(preset);
+                Car {
+                    name,
+                    kp: c.kp,
+                    ki: c.ki,
+                    rho: pitch_ratio(&v),
+                    two_kappa0: 2.0 * v.kappa0(),
+                }
+            })
+        }
+
+        /// (name, ρ) of the heave and the pitch loop.
+        fn loops(&self) -> [(&'static str, f64); 2] {
+            [("heave", 1.0), ("pitch", self.rho)]
+        }
+
+        /// Continuous Routh bound on Γ0 of the loop with ratio ρ (H·m).
+        fn routh_bound(&self, rho: f64) -> f64 {
+            (self.kp + R0 * HZ0) * self.ki / (2.0 * R0 * G * rho)
+        }
+
+        fn poles(&self, gamma0: f64, rho: f64) -> Vec<Complex<f64>> {
+            vertical_loop_poles(gamma0, self.kp, self.ki, R0, HZ0, G * rho)
+        }
+
+        fn sampled(&self, gamma0: f64, rho: f64, t: f64) -> Vec<Complex<f64>> {
+            sampled_vertical_loop_poles(gamma0, self.kp, self.ki, R0, HZ0, G * rho, t)
+        }
+
+        /// The largest |z| of both loops but the neutral z = 1.
+        fn sampled_max_abs(&self, gamma0: f64, t: f64) -> f64 {
+            self.loops()
+                .iter()
+                .map(|&(_, rho)| max_abs(&self.sampled(gamma0, rho, t)))
+                .fold(0.0, f64::max)
+        }
+    }
+
+    /// The largest |z| but the neutral z = 1.
+    fn max_abs(z: &[Complex<f64>]) -> f64 {
+        z.iter()
+            .filter(|z| (**z - 1.0).norm() > 1e-7)
+            .map(|z| z.norm())
+            .fold(0.0, f64::max)
+    }
+
+    /// The largest x ≥ `start` up to which `stable` holds: steps of `step`, then bisection to `tol`.
+    fn upper_limit(start: f64, step: f64, tol: f64, stable: impl Fn(f64) -> bool) -> f64 {
+        assert!(stable(start), "unstable at the start, {start}");
+        let mut lo = start;
+        while stable(lo + step) {
+            lo += step;
+            assert!(lo < 1.0, "no limit found");
+        }
+        let mut hi = lo + step;
+        while hi - lo > tol {
+            let mid = 0.5 * (lo + hi);
+            if stable(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+
+    /// `n` significant figures.
+    fn sig(x: f64, n: i32) -> String {
+        let d = (n - 1 - x.abs().log10().floor() as i32).max(0) as usize;
+        format!("{x:.d$}")
+    }
+
+    /// A true minus sign, as the document writes negative figures.
+    fn minus(s: String) -> String {
+        s.replace('-', "−")
+    }
+
+    /// The pair with positive imaginary part, and the real root(s).
+    fn split(poles: &[Complex<f64>]) -> (Complex<f64>, Vec<Complex<f64>>) {
+        let pair = *poles
+            .iter()
+            .find(|p| p.im > 1e-9 * p.norm())
+            .expect("an oscillatory pair");
+        let real = poles
+            .iter()
+            .filter(|p| p.im.abs() <= 1e-9 * p.norm())
+            .copied()
+            .collect();
+        (pair, real)
+    }
+
+    /// "re ± imi" with `d` decimals.
+    fn pair(p: Complex<f64>, d: usize) -> String {
+        minus(format!("{:.d$} ± {:.d$}i", p.re, p.im.abs()))
+    }
+
+    fn table(header: &str, rows: &[(String, Vec<String>)]) -> String {
+        let columns = header.matches('|').count() - 1;
+        let mut t = format!("{header}\n|{}\n", " --- |".repeat(columns));
+        for (label, cells) in rows {
+            t += &format!("| {label} | {} |\n", cells.join(" | "));
+        }
+        t
+    }
+
+    /// docs/MODEL.md §3.5's figures: the bounds on Γ0 and the period, the continuous poles and
+    /// the sampled loop, rendered here and compared with its blocks `gamma0 bounds`,
+    /// `continuous poles` and `sampled loop`; §6 and §7.6 quote the same period limits.
+    #[test]
+    fn model_md_3_5_quotes_the_bounds_and_poles_computed_here() {
+        let cars = Car::both();
+        let per_car = |f: &dyn Fn(&Car) -> String| cars.iter().map(f).collect::<Vec<_>>();
+        let coil = |car: &Car| {
+            let k = car.kp / (R0 * HZ0);
+            (k, 1.0 / ((k + 1.0) / (k - 1.0)).ln())
+        };
+        let stable_period = |car: &Car, t: f64| car.sampled_max_abs(DEFAULT_GAMMA0_HM, t) < 1.0;
+        let period_limit = |car: &Car| upper_limit(1e-3, 1e-5, 1e-10, |t| stable_period(car, t));
+        let limits = per_car(&|car| format!("{:.3} ms", 1e3 * period_limit(car)));
+        // MG-2's pitch bound is the tightest of the four continuous ones.
+        let tightest = cars[1].routh_bound(cars[1].rho);
+        assert!(cars
+            .iter()
+            .flat_map(|c| c.loops().map(|(_, rho)| c.routh_bound(rho)))
+            .all(|b| b >= tightest));
+        for car in &cars {
+            // §3.5's prose: 2κ0 is hundreds of times the default, 10–100 times the heave bound;
+            // the coil-mode estimate of the period limit is within 1 % of the exact one.
+            assert!((100.0..1000.0).contains(&(car.two_kappa0 / DEFAULT_GAMMA0_HM)));
+            assert!((10.0..100.0).contains(&(car.two_kappa0 / car.routh_bound(1.0))));
+            let estimate = DEFAULT_GAMMA0_HM / (coil(car).1 * R0 * HZ0);
+            assert!(
+                (period_limit(car) / estimate - 1.0).abs() < 0.01,
+                "{}",
+                car.name
+            );
+        }
+        // The 5 ms scan: every Γ0 from 2e-4 to 8e-4 in steps of 1e-6.
+        let scan_5ms = |car: &Car| {
+            let z: Vec<(f64, f64)> = (0..=600)
+                .map(|i| {
+                    let gamma0 = 2e-4 + i as f64 * 1e-6;
+                    (gamma0, car.sampled_max_abs(gamma0, 5e-3))
+                })
+                .collect();
+            let stable: Vec<usize> = (0..z.len()).filter(|&i| z[i].1 < 1.0).collect();
+            match (stable.first(), stable.last()) {
+                (Some(&a), Some(&b)) => {
+                    assert_eq!(b - a + 1, stable.len(), "{}: one window", car.name);
+                    let least = stable.iter().map(|&i| z[i].1).fold(f64::INFINITY, f64::min);
+                    format!("{:.3e} … {:.3e}, max \\|z\\| ≥ {least:.4}", z[a].0, z[b].0)
+                }
+                _ => {
+                    let least = z.iter().map(|z| z.1).fold(f64::INFINITY, f64::min);
+                    format!("none (max \\|z\\| ≥ {least:.4})")
+                }
+            }
+        };
+        let gamma0_limit = |car: &Car, t: f64| {
+            upper_limit(DEFAULT_GAMMA0_HM, 1e-6, 1e-10, |g| {
+                car.sampled_max_abs(g, t) < 1.0
+            })
+        };
+        let bounds = table(
+            "| Table 3 gains | MG-1 | MG-2 |",
+            &[
+                (
+                    "K_p, K_i".into(),
+                    per_car(&|c| format!("{:.3}, {:.3}", c.kp, c.ki)),
+                ),
+                (
+                    "1. heave, continuous: Γ0 < (K_p + R0 h_z0) K_i / (2 R0 g)".into(),
+                    per_car(&|c| format!("{:.3e} H·m", c.routh_bound(1.0))),
+                ),
+                (
+                    "physical Γ0 = 2κ0; times the heave bound; its growing pair (period)".into(),
+                    per_car(&|c| {
+                        let (p, _) = split(&c.poles(c.two_kappa0, 1.0));
+                        assert!(p.re > 0.0);
+                        format!(
+                            "{:.4} H·m; {:.0} ×; {} ({:.3} s)",
+                            c.two_kappa0,
+                            c.two_kappa0 / c.routh_bound(1.0),
+                            pair(p, 2),
+                            TAU / p.im
+                        )
+                    }),
+                ),
+                (
+                    "2. ρ = M0 Σd_k² / (K I_T)".into(),
+                    per_car(&|c| format!("{:.3}", c.rho)),
+                ),
+                (
+                    "pitch, continuous: Γ0 < heave bound / ρ".into(),
+                    per_car(&|c| format!("{:.3e} H·m", c.routh_bound(c.rho))),
+                ),
+                (
+                    "3. sampled coil mode: k = K_p/(R0 h_z0); c = 1/ln((k+1)/(k−1))".into(),
+                    per_car(&|c| {
+                        let (k, c) = coil(c);
+                        format!("{k:.1}; {c:.2}")
+                    }),
+                ),
+                (
+                    "sampled, T = 1 ms: Γ0 > c R0 h_z0 T".into(),
+                    per_car(&|c| format!("{:.2e} H·m", coil(c).1 * R0 * HZ0 * 1e-3)),
+                ),
+                (
+                    format!(
+                        "Γ0 = {DEFAULT_GAMMA0_HM:e}: longest period, Γ0/(c R0 h_z0); exact \
+                         (sampled eigenvalues of both loops)"
+                    ),
+                    per_car(&|c| {
+                        format!(
+                            "{:.2} ms; {:.3} ms",
+                            1e3 * DEFAULT_GAMMA0_HM / (coil(c).1 * R0 * HZ0),
+                            1e3 * period_limit(c)
+                        )
+                    }),
+                ),
+                (
+                    "T = 5 ms: Γ0 > c R0 h_z0 T".into(),
+                    per_car(&|c| format!("{:.2e} H·m", coil(c).1 * R0 * HZ0 * 5e-3)),
+                ),
+                (
+                    "T = 5 ms: Γ0 with both loops stable (every 1e-6 from 2e-4 to 8e-4)".into(),
+                    per_car(&scan_5ms),
+                ),
+                (
+                    "largest Γ0 with both loops stable: continuous; sampled at 1 ms; at 0.1 ms"
+                        .into(),
+                    per_car(&|c| {
+                        format!(
+                            "{:.3e}; {:.3e}; {:.3e}",
+                            c.routh_bound(c.rho),
+                            gamma0_limit(c, 1e-3),
+                            gamma0_limit(c, 1e-4)
+                        )
+                    }),
+                ),
+            ],
+        );
+
+        let mut continuous = Vec::new();
+        for car in &cars {
+            for (mode, rho) in car.loops() {
+                let poles = car.poles(DEFAULT_GAMMA0_HM, rho);
+                let (p, real) = split(&poles);
+                assert_eq!(real.len(), 1);
+                continuous.push((
+                    format!("{} {mode}", car.name),
+                    vec![
+                        if rho == 1.0 {
+                            "1".into()
+                        } else {
+                            format!("{rho:.3}")
+                        },
+                        minus(format!("{:.1}", real[0].re)),
+                        pair(p, 3),
+                        format!("{} s", sig(TAU / p.im, 3)),
+                        sig(-p.re / p.norm(), 2),
+                        format!("{:.1} s", -1.0 / p.re),
+                        sig(car.routh_bound(rho) / DEFAULT_GAMMA0_HM, 3),
+                    ],
+                ));
+            }
+        }
+        // The paper's assumption 6, Γ0 = 0: the cubic's fast root goes to −∞.
+        let zero = &cars[0].poles(0.0, 1.0);
+        assert_eq!(zero.len(), 2);
+        let (p, _) = split(zero);
+        continuous.push((
+            "MG-1 heave, Γ0 = 0".into(),
+            vec![
+                "1".into(),
+                "—".into(),
+                pair(p, 3),
+                format!("{} s", sig(TAU / p.im, 3)),
+                sig(-p.re / p.norm(), 2),
+                format!("{:.1} s", -1.0 / p.re),
+                "—".into(),
+            ],
+        ));
+        let continuous = table(
+            "| loop | ρ | fast real pole (1/s) | oscillatory pair (1/s) | period | ζ | decay time \
+             1/(ζω) | Routh margin |",
+            &continuous,
+        );
+
+        let columns: Vec<(&Car, f64)> = cars
+            .iter()
+            .flat_map(|c| c.loops().map(|(_, rho)| (c, rho)))
+            .collect();
+        let mut sampled = Vec::new();
+        for (label, t) in [("0.1 ms", 1e-4), ("1 ms", 1e-3), ("5 ms", 5e-3)] {
+            sampled.push((
+                format!("max \\|z\\| but z = 1, T = {label}"),
+                columns
+                    .iter()
+                    .map(|&(c, rho)| {
+                        let m = max_abs(&c.sampled(DEFAULT_GAMMA0_HM, rho, t));
+                        if m < 1.0 {
+                            format!("{m:.6}")
+                        } else {
+                            format!("{m:.3} (unstable)")
+                        }
+                    })
+                    .collect(),
+            ));
+        }
+        for (label, t) in [("1 ms", 1e-3), ("0.1 ms", 1e-4)] {
+            let (mut pairs, mut coils) = (Vec::new(), Vec::new());
+            for &(c, rho) in &columns {
+                let z: Vec<Complex<f64>> = c
+                    .sampled(DEFAULT_GAMMA0_HM, rho, t)
+                    .into_iter()
+                    .filter(|z| (*z - 1.0).norm() > 1e-7)
+                    .collect();
+                // The pair and the coil mode in z: ln z of a negative real z has im = π too.
+                let (zp, coil) = split(&z);
+                let p = zp.ln() / t;
+                let zeta = -p.re / p.norm();
+                // Sampling damps the slow pair; the pitch pair still decays over more than ten
+                // periods.
+                let (q, _) = split(&c.poles(DEFAULT_GAMMA0_HM, rho));
+                assert!(zeta > -q.re / q.norm(), "{} {rho} at {t}", c.name);
+                if rho != 1.0 {
+                    for p in [p, q] {
+                        assert!(-1.0 / p.re > 10.0 * TAU / p.im, "{} at {t}: {p}", c.name);
+                    }
+                }
+                pairs.push(format!(
+                    "{} ({}; {:.1} s)",
+                    pair(p, 3),
+                    sig(zeta, 2),
+                    -1.0 / p.re
+                ));
+                assert_eq!(coil.len(), 1);
+                let r = coil[0].re;
+                let s = minus(format!("{:.1}", r.abs().ln() / t));
+                coils.push(if r < 0.0 {
+                    format!("{s} + iπ/T ({:.2})", r.abs())
+                } else {
+                    format!("{s} ({r:.2})")
+                });
+            }
+            sampled.push((
+                format!("slow pair s = ln z / T (ζ; 1/(ζω)), T = {label}"),
+                pairs,
+            ));
+            sampled.push((format!("coil mode s (\\|z\\|), T = {label}"), coils));
+        }
+        let sampled = table(
+            "| Γ0 = 8e-5, Table 3 gains | MG-1 heave | MG-1 pitch | MG-2 heave | MG-2 pitch |",
+            &sampled,
+        );
+        assert_eq!(DEFAULT_GAMMA0_HM, 8e-5, "the sampled table's header");
+
+        let doc = maglev_shared::docs::model_md();
+        let mut failed = Vec::new();
+        for (name, rendered) in [
+            ("gamma0 bounds", &bounds),
+            ("continuous poles", &continuous),
+            ("sampled loop", &sampled),
+        ] {
+            if maglev_shared::docs::block(&doc, name) != Some(rendered.as_str()) {
+                failed.push(format!("block {name} should be:\n{rendered}"));
+            }
+        }
+        // §6 and §7.6 quote the period limits.
+        let flat = doc.split_whitespace().collect::<Vec<_>>().join(" ");
+        for sentence in [
+            format!(
+                "keeps the sampled loop stable for control periods up to {} (MG-1) and {} (MG-2)",
+                limits[0], limits[1]
+            ),
+            format!(
+                "| longest period | {} (MG-2, gains fixed, §3.5) |",
+                limits[1]
+            ),
+        ] {
+            if !flat.contains(&sentence) {
+                failed.push(format!("no sentence \"{sentence}\""));
+            }
+        }
+        assert!(
+            failed.is_empty(),
+            "docs/MODEL.md §3.5 (controller/src/stability.rs):\n{}",
+            failed.join("\n")
+        );
+    }
+
     #[test]
     fn polynomial_roots_edge_cases() {
         assert!(polynomial_roots(&[0.0, 0.0]).is_empty());

@@ -330,7 +330,8 @@ mod tests {
                 );
             }
         }
-        // docs/MODEL.md §3.5: MG-2 stable at 1.202 ms, unstable at 1.205 ms.
+        // docs/MODEL.md §3.5 (rendered by maglev-controller's stability tests): MG-2's limit
+        // is 1.202 ms.
         let limit = loops
             .iter()
             .filter_map(|l| l.period_limit(1e-3))

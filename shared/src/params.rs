@@ -183,8 +183,8 @@ pub struct VehicleParams {
 /// 0.044 H·m for MG-1) makes the printed PI gains unstable, and so does any Γ0 above about
 /// 1.1e-4 for MG-2's pitch mode (its small I_T makes it the most demanding). Below about
 /// 3.2·R0·h_z0·T the *sampled* PI (voltage held over a period T) goes unstable instead:
-/// this value keeps both at bay for control periods up to 1.25 ms. docs/MODEL.md shows the
-/// loop's poles.
+/// this value keeps both at bay for control periods up to 1.2 ms (MG-2; 1.24 ms for MG-1).
+/// docs/MODEL.md §3.5 shows the loop's poles and bounds.
 pub const DEFAULT_GAMMA0_HM: f64 = 8.0e-5;
 
 impl VehicleParams {
