@@ -300,8 +300,9 @@ fn both_cars_cross_80_spans_at_40_to_100_kmh_without_touching_or_a_force_fight()
     let (mut saturated, mut growth) = (0.0f64, 0.0f64);
     let (mut gaps, mut spreads) = (Vec::new(), Vec::new());
     for (vehicle, name) in CARS {
-        // MG-1 keeps every gap within h_z0 ± 5 mm; MG-2 reaches 5.3 mm above it at 80–100 km/h,
-        // the girders' non-rigid deflection under a rigid 16-magnet car (docs/MODEL.md §7.5).
+        // MG-1 keeps every gap within h_z0 ± 5 mm; MG-2 goes beyond 5 mm above it (the block
+        // `ems checks` quotes how far), the girders' non-rigid deflection under a rigid
+        // 16-magnet car (docs/MODEL.md §7.5).
         let band = match vehicle {
             VehicleKind::Mg1 => 5.0e-3,
             _ => 5.5e-3,
@@ -449,5 +450,104 @@ fn stiffer_designs_keep_mg2_closer_to_its_gap_but_cut_its_pitch_delay_margin() {
     assert!(
         common::model_md_block("ems weights") == table,
         "docs/MODEL.md §7.5's weights table should be:\n{table}"
+    );
+}
+
+/// docs/MODEL.md §7.5's geometric reason why MG-2 leaves ±5 mm: the static deflection of one
+/// span under the car's magnets (each carrying p0/K; Euler–Bernoulli, simply supported, in closed
+/// form), minus the car's best heave and pitch (least squares), as gap residuals: the gap opens
+/// where the rail sits above the car's fit (the magnet hangs below the rail). Renders the block
+/// `ems span fit`.
+#[test]
+fn a_rigid_mg2_cannot_follow_the_static_deflection_of_a_span_under_it() {
+    let model = Model::build(&ems(VehicleKind::Mg2)).unwrap();
+    let (g, v) = (&model.guideway, &model.vehicle);
+    let (l, ei) = (g.span_length_m, g.ei_vertical_nm2);
+    let load = v.weight_n() / v.magnets as f64;
+    let d: Vec<f64> = (0..v.magnets).map(|k| v.magnet_offset_m(k)).collect();
+    assert!(
+        d.iter().sum::<f64>().abs() < 1e-12,
+        "heave and pitch decouple"
+    );
+    // Downward deflection at x of the span under a unit force at a (m/N).
+    let unit = |x: f64, a: f64| {
+        let (x, a) = if x <= a { (x, a) } else { (l - x, l - a) };
+        let b = l - a;
+        b * x * (l * l - b * b - x * x) / (6.0 * ei * l)
+    };
+    // The closed form is the modal series' limit (the plant's vertical modes, sin(nπx/L)).
+    let series = |x: f64, a: f64| {
+        (1..=400)
+            .map(|n| {
+                let k = n as f64 * std::f64::consts::PI / l;
+                2.0 / (l * ei * k.powi(4)) * (k * a).sin() * (k * x).sin()
+            })
+            .sum::<f64>()
+    };
+    for (x, a) in [(10.0, 10.0), (3.0, 12.5), (17.0, 4.0)] {
+        assert!(rel(series(x, a), unit(x, a)) < 1e-6, "{x} {a}");
+    }
+    // (least, largest) gap residual with the car's midpoint at c along the span.
+    let residuals = |c: f64| {
+        let x: Vec<f64> = d.iter().map(|d| c + d).collect();
+        assert!(x.iter().all(|x| (0.0..=l).contains(x)));
+        let w: Vec<f64> = x
+            .iter()
+            .map(|&xi| x.iter().map(|&a| load * unit(xi, a)).sum())
+            .collect();
+        let heave = w.iter().sum::<f64>() / d.len() as f64;
+        let pitch = w.iter().zip(&d).map(|(w, d)| w * d).sum::<f64>()
+            / d.iter().map(|d| d * d).sum::<f64>();
+        w.iter()
+            .zip(&d)
+            .map(|(w, d)| heave + pitch * d - w)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+                (lo.min(r), hi.max(r))
+            })
+    };
+    let cells = |(lo, hi): (f64, f64)| {
+        assert!(lo < 0.0 && hi > 0.0);
+        (
+            format!("+{:.2} / −{:.2} mm", 1e3 * hi, -1e3 * lo),
+            format!("±{:.2} mm", 0.5e3 * (hi - lo)),
+        )
+    };
+    let centred = cells(residuals(0.5 * l));
+    // Every midpoint 1 cm apart with all magnets on the span: the widest spread.
+    let reach = 0.5 * l - d.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    let steps = (reach / 0.01).floor() as i32;
+    let (offset, worst) = (-steps..=steps)
+        .map(|i| {
+            let c = 0.5 * l + 0.01 * i as f64;
+            (c - 0.5 * l, residuals(c))
+        })
+        .fold((0.0, (0.0, 0.0)), |best, (o, r)| {
+            if r.1 - r.0 > best.1 .1 - best.1 .0 {
+                (o, r)
+            } else {
+                best
+            }
+        });
+    let worst = cells(worst);
+    assert_eq!(model.scenario.speed_kmh, 100.0);
+    let table = format!(
+        "| MG-2 on one {l} m span, static, p0/{k} per magnet | gap residuals of the best heave \
+         and pitch (least squares) | half their spread |\n| --- | --- | --- |\n\
+         | car centred on the span | {} | {} |\n\
+         | worst midpoint with all {k} magnets on the span (every 1 cm) | {} ({:.2} m off \
+         centre) | {} |\n\
+         | spans passing at {:.0} km/h, v/L | {:.2} Hz | |\n",
+        centred.0,
+        centred.1,
+        worst.0,
+        offset.abs(),
+        worst.1,
+        model.scenario.speed_kmh,
+        model.speed_m_per_s / l,
+        k = v.magnets,
+    );
+    assert!(
+        common::model_md_block("ems span fit") == table,
+        "docs/MODEL.md §7.5's span-fit table should be:\n{table}"
     );
 }
