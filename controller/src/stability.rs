@@ -389,6 +389,12 @@ mod tests {
         format!("{x:.d$}")
     }
 
+    /// Rounded to two significant figures, without decimals (206.1 → 210).
+    fn round2(x: f64) -> String {
+        let unit = 10f64.powi(x.log10().floor() as i32 - 1);
+        format!("{:.0}", (x / unit).round() * unit)
+    }
+
     /// A true minus sign, as the document writes negative figures.
     fn minus(s: String) -> String {
         s.replace('-', "−")
@@ -424,7 +430,8 @@ mod tests {
 
     /// docs/MODEL.md §3.5's figures: the bounds on Γ0 and the period, the continuous poles and
     /// the sampled loop, rendered here and compared with its blocks `gamma0 bounds`,
-    /// `continuous poles` and `sampled loop`; §6 and §7.6 quote the same period limits.
+    /// `continuous poles` and `sampled loop`; §6 and §7.6 quote the same period limits, §7 the
+    /// ratio 2κ0/Γ0.
     #[test]
     fn model_md_3_5_quotes_the_bounds_and_poles_computed_here() {
         let cars = Car::both();
@@ -686,7 +693,7 @@ mod tests {
                 failed.push(format!("block {name} should be:\n{rendered}"));
             }
         }
-        // §6 and §7.6 quote the period limits.
+        // §6 and §7.6 quote the period limits, §7 the ratio of the coils' time constants.
         let flat = doc.split_whitespace().collect::<Vec<_>>().join(" ");
         for sentence in [
             format!(
@@ -696,6 +703,12 @@ mod tests {
             format!(
                 "| longest period | {} (MG-2, gains fixed, §3.5) |",
                 limits[1]
+            ),
+            // §7: the paper's coil is 2κ0/Γ0 times faster than a U magnet's (2 figures).
+            format!(
+                "with a coil {}–{} times faster than a U magnet of its size (§3.5)",
+                round2(cars[1].two_kappa0 / DEFAULT_GAMMA0_HM),
+                round2(cars[0].two_kappa0 / DEFAULT_GAMMA0_HM)
             ),
         ] {
             if !flat.contains(&sentence) {

@@ -378,3 +378,59 @@ fn readme_numbers_are_the_committed_bench_run() {
         }
     }
 }
+
+/// The figures MODEL.md §6 and the README quote from §7.5's runs are those runs' figures: MG-2's
+/// gap above h_z0 and its pitch delay margin with the weights used (the bold row of the block
+/// `ems weights`, rendered by plant/tests/ems.rs), the same run as the crossings row's highest
+/// MG-2 gap and §7.4's delay margin.
+#[test]
+fn the_mg2_gap_and_delay_margin_quoted_elsewhere_are_those_of_the_ems_runs() {
+    let doc = std::fs::read_to_string(root().join("docs/MODEL.md")).unwrap();
+    let used = embedded(&doc, "ems weights")
+        .lines()
+        .find(|l| l.contains("(used)"))
+        .expect("the row of the weights used");
+    let cells: Vec<&str> = used
+        .split('|')
+        .map(|c| c.trim().trim_matches('*'))
+        .collect();
+    let gap = cells[2].strip_prefix('+').expect("a gap above h_z0");
+    let margin = cells[3];
+    let gap_mm: f64 = gap.strip_suffix(" mm").unwrap().parse().unwrap();
+    let margin_ms: f64 = margin.strip_suffix(" ms").unwrap().parse().unwrap();
+    let h_z0_mm = 1e3
+        * maglev_shared::params::VehicleParams::preset(maglev_shared::params::VehiclePreset::Mg2)
+            .gap_z0_m;
+    let highest = format!("–{:.1} mm MG-2 (highest at 100 km/h)", h_z0_mm + gap_mm);
+    assert!(
+        embedded(&doc, "ems checks").contains(&highest),
+        "the crossings row should end its MG-2 gap with {highest}"
+    );
+    assert!(
+        embedded(&doc, "ems poles").contains(&format!("**{margin}**")),
+        "§7.4's MG-2 pitch delay margin should be {margin}"
+    );
+    let flat = |text: &str| text.split_whitespace().collect::<Vec<_>>().join(" ");
+    for (file, text, sentence) in [
+        (
+            "docs/MODEL.md",
+            flat(&doc),
+            format!("its MG-2 gap reaches {gap} above h_z0 at 100 km/h"),
+        ),
+        (
+            "README.md",
+            flat(&readme()),
+            format!("MG-2's gaps reach {gap} from nominal"),
+        ),
+        (
+            "README.md",
+            flat(&readme()),
+            format!("a delay margin of {margin_ms:.1} ms at 1 kHz"),
+        ),
+    ] {
+        assert!(
+            text.contains(&sentence),
+            "{file} should say \"{sentence}\" (MODEL.md §7.5's figures)"
+        );
+    }
+}
