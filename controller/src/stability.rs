@@ -431,7 +431,7 @@ mod tests {
     /// docs/MODEL.md §3.5's figures: the bounds on Γ0 and the period, the continuous poles and
     /// the sampled loop, rendered here and compared with its blocks `gamma0 bounds`,
     /// `continuous poles` and `sampled loop`; §6 and §7.6 quote the same period limits, §7 the
-    /// ratio 2κ0/Γ0.
+    /// ratio 2κ0/Γ0, §7.4 ρ.
     #[test]
     fn model_md_3_5_quotes_the_bounds_and_poles_computed_here() {
         let cars = Car::both();
@@ -693,7 +693,7 @@ mod tests {
                 failed.push(format!("block {name} should be:\n{rendered}"));
             }
         }
-        // §6 and §7.6 quote the period limits, §7 the ratio of the coils' time constants.
+        // §6 and §7.6 quote the period limits, §7 the ratio of the coils' time constants, §7.4 ρ.
         let flat = doc.split_whitespace().collect::<Vec<_>>().join(" ");
         for sentence in [
             format!(
@@ -703,6 +703,11 @@ mod tests {
             format!(
                 "| longest period | {} (MG-2, gains fixed, §3.5) |",
                 limits[1]
+            ),
+            // §7.4 quotes ρ.
+            format!(
+                "ρ = {:.2} MG-1, {:.2} MG-2 times lighter",
+                cars[0].rho, cars[1].rho
             ),
             // §7: the paper's coil is 2κ0/Γ0 times faster than a U magnet's (2 figures).
             format!(
