@@ -430,8 +430,8 @@ mod tests {
 
     /// docs/MODEL.md §3.5's figures: the bounds on Γ0 and the period, the continuous poles and
     /// the sampled loop, rendered here and compared with its blocks `gamma0 bounds`,
-    /// `continuous poles` and `sampled loop`; §6 and §7.6 quote the same period limits, §7 the
-    /// ratio 2κ0/Γ0, §7.4 ρ.
+    /// `continuous poles` and `sampled loop`; §6 and §7.6 quote the same period limits, §5 and §7
+    /// the ratio 2κ0/Γ0, §5 and §7.6 2κ0, §7.4 ρ.
     #[test]
     fn model_md_3_5_quotes_the_bounds_and_poles_computed_here() {
         let cars = Car::both();
@@ -693,7 +693,8 @@ mod tests {
                 failed.push(format!("block {name} should be:\n{rendered}"));
             }
         }
-        // §6 and §7.6 quote the period limits, §7 the ratio of the coils' time constants, §7.4 ρ.
+        // §6 and §7.6 quote the period limits, §5 and §7 the ratio of the coils'
+        // time constants, §5 and §7.6 2κ0, §7.4 ρ.
         let flat = doc.split_whitespace().collect::<Vec<_>>().join(" ");
         for sentence in [
             format!(
@@ -703,6 +704,19 @@ mod tests {
             format!(
                 "| longest period | {} (MG-2, gains fixed, §3.5) |",
                 limits[1]
+            ),
+            // §5 and §7.6 quote 2κ0 and its ratio to Γ0.
+            format!(
+                "(2κ0 ≈ {:.3} / {:.3} H·m) would make Table 3's gains unstable. The default Γ0 is \
+                 {} (MG-1) and {} (MG-2) times smaller than 2κ0",
+                cars[0].two_kappa0,
+                cars[1].two_kappa0,
+                round2(cars[0].two_kappa0 / DEFAULT_GAMMA0_HM),
+                round2(cars[1].two_kappa0 / DEFAULT_GAMMA0_HM)
+            ),
+            format!(
+                "| Γ0 | 8e-5 H·m | 2κ0 ({:.3} / {:.3} H·m) |",
+                cars[0].two_kappa0, cars[1].two_kappa0
             ),
             // §7.4 quotes ρ.
             format!(
