@@ -154,11 +154,14 @@ fn run_beside_a_rogue(tag: &str, args: &[&str]) -> (Mischief, std::path::PathBuf
 #[test]
 fn a_rogue_publisher_is_never_obeyed_and_is_counted() {
     let _serial = serial();
+    // Lockstep runs as fast as the controller answers: faster than the rogue polls (it sleeps
+    // between polls so as not to starve the loop on 2 cores), which sees one sample in ten or so.
+    // 10 s of periods give it enough to race.
     let args = [
         "--spans",
         "3",
         "--duration",
-        "3",
+        "10",
         "--pace",
         "lockstep",
         "--on-loss",
@@ -170,7 +173,7 @@ fn a_rogue_publisher_is_never_obeyed_and_is_counted() {
     let sim = scratch("rogue-sim");
     let mut cmd = plant();
     cmd.arg("simulate")
-        .args(["--spans", "3", "--duration", "3", "--quiet", "--out"])
+        .args(["--spans", "3", "--duration", "10", "--quiet", "--out"])
         .arg(&sim);
     let o = run_with_watchdog(cmd, LIMIT);
     assert!(o.status.success(), "{}", stderr(&o));
