@@ -149,12 +149,18 @@ pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
     ipc::send(&hello_pub, Channel::Hello, Hello::new(READY))?;
     let mut foreign = Foreign::default();
     let setup: ControllerSetup = loop {
-        if let Some(s) = ipc::receive(&setup_sub, Channel::Setup)? {
+        // Everything waiting, whatever the order it comes in: the plant's setup is taken, every
+        // other is counted (a foreign one queued behind the plant's is not left unread).
+        let mut from_plant = None;
+        while let Some(s) = ipc::receive(&setup_sub, Channel::Setup)? {
             if s.sender == plant {
-                break s.value;
+                from_plant = Some(s.value);
+            } else {
+                foreign.setups += 1;
             }
-            foreign.setups += 1;
-            continue;
+        }
+        if let Some(s) = from_plant {
+            break s;
         }
         if monotonic_ns() > deadline || rt::stop_requested() {
             return Err(ClientError::NoSetup);
