@@ -60,13 +60,16 @@ const NO_PHYSICS_BUDGET_NS: u64 = 5_000;
 /// Times a few hundred periods of the plant's own work on the same model — the step and the
 /// observation with its time-history row, as the loop does them — to set the default deadline.
 fn step_budget_ns(model: &Model) -> Result<u64, RigError> {
-    // The physics alone: the run's faults are the rig's business, not the probe's.
+    // The physics alone: the run's faults are the rig's business, not the probe's. A run of the
+    // probe's length, so that the guideway prepares no more than the probe steps.
+    const PERIODS: u64 = 300;
     let mut probe_model = model.clone();
     probe_model.scenario.faults.clear();
+    probe_model.steps = probe_model.steps.min(PERIODS);
     let mut probe = ClosedLoop::new(probe_model)?;
     let mut observer = Observer::new(probe.sim(), Some(1));
-    let mut costs = Vec::with_capacity(300);
-    for _ in 0..300 {
+    let mut costs = Vec::with_capacity(PERIODS as usize);
+    for _ in 0..PERIODS {
         if probe.finished() {
             break;
         }
