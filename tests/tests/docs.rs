@@ -13,13 +13,21 @@ fn readme() -> String {
     std::fs::read_to_string(root().join("README.md")).expect("README.md")
 }
 
+/// The README's section under `## {heading}`, to the next `## ` heading.
+fn readme_section(heading: &str) -> String {
+    let text = readme();
+    let mark = format!("## {heading}");
+    let start = text
+        .find(&mark)
+        .unwrap_or_else(|| panic!("a {heading} section"))
+        + mark.len();
+    let rest = &text[start..];
+    rest[..rest.find("\n## ").unwrap_or(rest.len())].to_string()
+}
+
 /// The README's layout block: its indented lines from `## Layout` to the next heading.
 fn layout_block() -> Vec<String> {
-    let text = readme();
-    let start = text.find("## Layout").expect("a Layout section");
-    let rest = &text[start + 9..];
-    let end = rest.find("\n## ").unwrap_or(rest.len());
-    rest[..end]
+    readme_section("Layout")
         .lines()
         .filter(|l| l.starts_with("    "))
         .map(str::to_string)
@@ -349,10 +357,7 @@ fn model_md_ems_poles_are_what_params_prints() {
 /// around them quotes (in bold) is in it too.
 #[test]
 fn readme_numbers_are_the_committed_bench_run() {
-    let text = readme();
-    let start = text.find("## Numbers").expect("a Numbers section");
-    let rest = &text[start + 10..];
-    let section = &rest[..rest.find("\n## ").unwrap_or(rest.len())];
+    let section = readme_section("Numbers");
     let bench = std::fs::read_to_string(root().join("bench-results/latest.md"))
         .expect("bench-results/latest.md");
     let lines: std::collections::HashSet<&str> = bench.lines().map(str::trim_end).collect();

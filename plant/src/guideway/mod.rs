@@ -90,9 +90,13 @@ pub struct LateralPeaks {
 
 impl LateralPeaks {
     fn add(&mut self, (uy, uy_rel, ay): (f64, f64, f64)) {
-        self.uy = self.uy.max(uy.abs());
-        self.uy_rel = self.uy_rel.max(uy_rel.abs());
-        self.ay = self.ay.max(ay.abs());
+        self.merge(&LateralPeaks { uy, uy_rel, ay });
+    }
+
+    fn merge(&mut self, other: &LateralPeaks) {
+        self.uy = self.uy.max(other.uy.abs());
+        self.uy_rel = self.uy_rel.max(other.uy_rel.abs());
+        self.ay = self.ay.max(other.ay.abs());
     }
 }
 
@@ -193,19 +197,11 @@ impl Guideway {
                 continue;
             }
             let until = e.saturating_sub(1).min(steps);
-            let b = self.lat.block(j);
             let mut run = AheadRun::default();
-            let mut state = [
-                vec![0.0; self.modes],
-                vec![0.0; self.modes],
-                vec![0.0; self.modes],
-            ];
+            let mut state = ModalSet::rest(self.modes);
             self.run_lateral(j, ground, wave, 0, until, &mut state, &mut run.peaks);
             run.until = until;
-            let [q, v, a] = state;
-            self.lat.q[b.clone()].copy_from_slice(&q);
-            self.lat.v[b.clone()].copy_from_slice(&v);
-            self.lat.a[b].copy_from_slice(&a);
+            self.lat.set_state(j, &state);
             self.ahead[j] = run;
             self.lateral[j] = Lateral::Ahead;
         }
@@ -290,36 +286,22 @@ impl Guideway {
         }
         (0..self.lateral.len())
             .map(|j| {
-                let b = self.lat.block(j);
-                let mut state = [b.clone(), b.clone(), b].map(|_| vec![0.0; self.modes]);
-                let copy = |state: &mut [Vec<f64>; 3]| {
-                    let b = self.lat.block(j);
-                    state[0].copy_from_slice(&self.lat.q[b.clone()]);
-                    state[1].copy_from_slice(&self.lat.v[b.clone()]);
-                    state[2].copy_from_slice(&self.lat.a[b]);
-                };
                 let run = self.ahead[j];
                 let mut peaks = LateralPeaks::default();
-                match self.lateral[j] {
-                    Lateral::Live => {}
-                    // Stopped before the car came, or the run went on past its end.
-                    Lateral::Ahead if end < run.until => {
-                        self.run_lateral(j, ground, wave, 0, end, &mut state, &mut peaks);
-                    }
-                    Lateral::Ahead => {
-                        copy(&mut state);
-                        self.run_lateral(j, ground, wave, run.until, end, &mut state, &mut peaks);
-                    }
-                    Lateral::Behind { since } => {
-                        copy(&mut state);
-                        self.run_lateral(j, ground, wave, since, end, &mut state, &mut peaks);
-                    }
+                let from = match self.lateral[j] {
+                    Lateral::Live => None,
+                    // Stopped before the car came: from rest again, to the run's end.
+                    Lateral::Ahead if end < run.until => Some((0, ModalSet::rest(self.modes))),
+                    // Not reached by the run's end, or left behind: on from the state kept.
+                    Lateral::Ahead => Some((run.until, self.lat.state_of(j))),
+                    Lateral::Behind { since } => Some((since, self.lat.state_of(j))),
+                };
+                if let Some((from, mut state)) = from {
+                    self.run_lateral(j, ground, wave, from, end, &mut state, &mut peaks);
                 }
                 // The stretch before the car, when the run saw it whole.
                 if self.lateral[j] != Lateral::Ahead || end >= run.until {
-                    peaks.uy = peaks.uy.max(run.peaks.uy);
-                    peaks.uy_rel = peaks.uy_rel.max(run.peaks.uy_rel);
-                    peaks.ay = peaks.ay.max(run.peaks.ay);
+                    peaks.merge(&run.peaks);
                 }
                 peaks
             })
@@ -369,10 +351,7 @@ impl Guideway {
         self.defer = false;
         for j in 0..self.lateral.len() {
             if self.lateral[j] == Lateral::Ahead {
-                let b = self.lat.block(j);
-                for x in [&mut self.lat.q, &mut self.lat.v, &mut self.lat.a] {
-                    x[b.clone()].fill(0.0);
-                }
+                self.lat.set_state(j, &ModalSet::rest(self.modes));
                 self.lateral[j] = Lateral::Live;
                 self.ahead[j] = AheadRun::default();
             }

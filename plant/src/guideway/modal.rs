@@ -5,7 +5,7 @@
 //! IEEE operations in the same order (Rust never fuses a multiply and an add), so the results are
 //! the same to the bit whichever runs.
 
-use crate::newmark::Newmark;
+use crate::newmark::{Newmark, Oscillator};
 
 /// The instruction set the kernels run with: only [`Isa::detect`] ever chooses more than the
 /// baseline, so no safe code can run AVX2 on a CPU without it.
@@ -79,7 +79,7 @@ impl ModalSet {
             c,
             inv_k_eff: omega
                 .iter()
-                .map(|w| 1.0 / (w.powi(2) + nm.a1 * c + nm.a0))
+                .map(|w| Oscillator::new(nm, c, w.powi(2)).inv_k_eff)
                 .collect(),
             omega,
             q: vec![0.0; len],
@@ -88,6 +88,28 @@ impl ModalSet {
             q_new: vec![0.0; len],
             // Every span could be loaded at once (a long car on short spans): never grown in the loop.
             q_free: Vec::with_capacity(len),
+        }
+    }
+
+    /// One span's (q, q̇, q̈) at rest.
+    pub fn rest(modes: usize) -> [Vec<f64>; 3] {
+        std::array::from_fn(|_| vec![0.0; modes])
+    }
+
+    /// A copy of span `span`'s (q, q̇, q̈).
+    pub fn state_of(&self, span: usize) -> [Vec<f64>; 3] {
+        let b = self.block(span);
+        [&self.q, &self.v, &self.a].map(|x| x[b.clone()].to_vec())
+    }
+
+    /// Sets span `span`'s (q, q̇, q̈).
+    pub fn set_state(&mut self, span: usize, state: &[Vec<f64>; 3]) {
+        let b = self.block(span);
+        for (x, s) in [&mut self.q, &mut self.v, &mut self.a]
+            .into_iter()
+            .zip(state)
+        {
+            x[b.clone()].copy_from_slice(s);
         }
     }
 
