@@ -100,7 +100,7 @@ impl Runner {
         let observer = Observer::new(lp.sim(), Some(1));
         let spans = observer.record_spans();
         let csv = CsvRows::new(std::io::sink(), spans)?;
-        let rows = Spool::new(csv, TimeRow::word_count(spans.len()))?;
+        let rows = Spool::new(csv, TimeRow::word_count(spans.len()), "timeseries")?;
         Ok(Self {
             case,
             lp,

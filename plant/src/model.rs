@@ -198,12 +198,27 @@ impl Model {
         magnet_plant(&self.scenario, &self.vehicle, mass_kg)
     }
 
+    /// Half-width of the band the gap is judged against by default: ±50 % of h_z0 for the
+    /// physical magnet; ±15 mm for the paper's, whose unregulated gap swings by more than
+    /// ±10 mm over the flexible guideway (README, "Timing margins").
+    pub fn default_gap_band_m(&self) -> f64 {
+        match self.scenario.model {
+            ModelKind::Paper => PAPER_GAP_BAND_M,
+            ModelKind::Ems => EMS_GAP_BAND_FRACTION * self.vehicle.gap_z0_m,
+        }
+    }
+
     /// Position along the guideway of magnet k (0 = front) at time t: the front magnet enters
     /// span 1 at t = 0 and the others follow at the spacing l/K (Eq. 3's t_k = (k−1)d/v).
     pub fn magnet_x(&self, k: usize, t: f64) -> f64 {
         self.speed_m_per_s * t - k as f64 * self.vehicle.car_length_m / self.vehicle.magnets as f64
     }
 }
+
+/// The paper's default gap band (m), see [`Model::default_gap_band_m`].
+pub const PAPER_GAP_BAND_M: f64 = 0.015;
+/// The physical magnet's default gap band, as a fraction of h_z0.
+pub const EMS_GAP_BAND_FRACTION: f64 = 0.5;
 
 /// How the scenario's car levitates: the design the plant computes the gains from.
 fn levitation(scenario: &Scenario, vehicle: &VehicleParams) -> Levitation {

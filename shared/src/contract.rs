@@ -21,7 +21,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped whenever the meaning (not only the layout) of a message changes.
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// `b"MAGLEVH1"`, little-endian: identifies handshake messages.
 pub const HANDSHAKE_MAGIC: u64 = u64::from_le_bytes(*b"MAGLEVH1");
@@ -159,11 +159,14 @@ pub enum Channel {
     Wake,
     /// [`FaultDirective`], plant → controller: faults the controller carries out itself.
     Control,
+    /// [`Telemetry`](crate::telemetry::Telemetry), plant → onlookers, once per period: never
+    /// read by the controller, never read back by the plant.
+    Telemetry,
 }
 
 impl Channel {
     /// Every channel, in the order of a run's life.
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 8] = [
         Self::Hello,
         Self::Welcome,
         Self::Control,
@@ -171,11 +174,21 @@ impl Channel {
         Self::State,
         Self::Wake,
         Self::Command,
+        Self::Telemetry,
     ];
 
     /// Who publishes on it.
     pub fn from_plant(self) -> bool {
         !matches!(self, Self::Hello | Self::Command)
+    }
+
+    /// Who publishes and who reads, in words.
+    pub fn direction(self) -> &'static str {
+        match self {
+            Self::Hello | Self::Command => "controller → plant",
+            Self::Telemetry => "plant → onlookers",
+            _ => "plant → controller",
+        }
     }
 
     /// The payload type (`None` for the event).
@@ -188,6 +201,7 @@ impl Channel {
             Self::Command => Some("Command"),
             Self::Wake => None,
             Self::Control => Some("FaultDirective"),
+            Self::Telemetry => Some("Telemetry"),
         }
     }
 
@@ -200,6 +214,7 @@ impl Channel {
             Self::Command => "command",
             Self::Wake => "wake",
             Self::Control => "control",
+            Self::Telemetry => "telemetry",
         }
     }
 }

@@ -149,6 +149,11 @@ pub struct Qos {
 /// peer's ports are cleaned before a restart, so only live processes can hold them.
 pub const MAX_PORTS: usize = 16;
 
+/// Telemetry samples each reader's buffer holds before the oldest is overwritten.
+pub const TELEMETRY_BUFFER: usize = 512;
+/// Readers the telemetry channel admits at once (viewers, recorders).
+pub const TELEMETRY_READERS: usize = 8;
+
 pub fn qos(channel: Channel) -> Qos {
     let (history, buffer) = match channel {
         // The controller must answer the newest sample only.
@@ -162,12 +167,20 @@ pub fn qos(channel: Channel) -> Qos {
         Channel::Wake => (0, 1),
         // The whole schedule is sent at once, just before the setup.
         Channel::Control => (0, 64),
+        // 51 ms at 10 kHz: a viewer that reads every few milliseconds loses nothing, one that
+        // falls further behind loses its oldest samples, and the plant never waits.
+        Channel::Telemetry => (0, TELEMETRY_BUFFER),
+    };
+    let (max_publishers, max_subscribers) = match channel {
+        // The plant alone publishes it; a few onlookers at once (each buffer is shared memory).
+        Channel::Telemetry => (1, TELEMETRY_READERS),
+        _ => (MAX_PORTS, MAX_PORTS),
     };
     Qos {
         history,
         buffer,
-        max_publishers: MAX_PORTS,
-        max_subscribers: MAX_PORTS,
+        max_publishers,
+        max_subscribers,
     }
 }
 

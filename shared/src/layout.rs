@@ -8,6 +8,7 @@ use crate::faults::FaultDirective;
 use crate::ipc::qos;
 use crate::messages::{CarSample, Command, ControllerSetup, MagnetSample, StateSample};
 use crate::params::MAX_MAGNETS;
+use crate::telemetry::{CarTelemetry, PeriodPhases, Telemetry};
 use iceoryx2::prelude::ZeroCopySend;
 use serde::Serialize;
 use std::mem::{align_of, offset_of, size_of};
@@ -44,7 +45,7 @@ pub struct ServiceSpec {
     pub service: String,
     /// `publish_subscribe` or `event`.
     pub pattern: &'static str,
-    /// `plant → controller` or `controller → plant`.
+    /// `plant → controller`, `controller → plant` or `plant → onlookers`.
     pub direction: &'static str,
     /// The payload's layout name (none for the event).
     pub payload: Option<&'static str>,
@@ -78,6 +79,7 @@ pub fn contract(run: &RunId) -> Contract {
     use crate::contract as c;
     use crate::faults as f;
     use crate::messages as m;
+    use crate::telemetry as t;
     let services = Channel::ALL
         .iter()
         .map(|&ch| {
@@ -90,11 +92,7 @@ pub fn contract(run: &RunId) -> Contract {
                 } else {
                     "event"
                 },
-                direction: if ch.from_plant() {
-                    "plant → controller"
-                } else {
-                    "controller → plant"
-                },
+                direction: ch.direction(),
                 payload: ch.payload(),
                 history: ch.payload().map(|_| q.history),
                 subscriber_buffer: ch.payload().map(|_| q.buffer),
@@ -125,10 +123,39 @@ pub fn contract(run: &RunId) -> Contract {
             ("DIRECTIVE_DELAY", f::DIRECTIVE_DELAY.into()),
             ("DIRECTIVE_DROP", f::DIRECTIVE_DROP.into()),
             ("DIRECTIVE_CORRUPT", f::DIRECTIVE_CORRUPT.into()),
-        ],
+            ("UNKNOWN_NS", t::UNKNOWN_NS),
+            ("RUN_ATTACHING", t::RUN_ATTACHING.into()),
+            ("RUN_RUNNING", t::RUN_RUNNING.into()),
+            ("RUN_ENDED", t::RUN_ENDED.into()),
+        ]
+        .into_iter()
+        .chain(t::FLAGS.iter().map(|&(n, v)| (n, u64::from(v))))
+        .chain(
+            t::FAULT_KINDS
+                .iter()
+                .zip(FAULT_KIND_CONSTANTS)
+                .map(|(k, n)| (n, u64::from(t::fault_kind_bit(k).unwrap_or(0)))),
+        )
+        .collect(),
         layouts: layouts(),
     }
 }
+
+/// The names of `Telemetry::faults_active`'s bits, in the order of
+/// [`crate::telemetry::FAULT_KINDS`].
+const FAULT_KIND_CONSTANTS: [&str; 11] = [
+    "FAULT_KILL",
+    "FAULT_RESTART",
+    "FAULT_STALL",
+    "FAULT_DELAY",
+    "FAULT_JITTER",
+    "FAULT_DROP",
+    "FAULT_CORRUPT",
+    "FAULT_REPEAT",
+    "FAULT_REORDER",
+    "FAULT_INSERT",
+    "FAULT_OVERRUN",
+];
 
 /// `maglev_shared::messages::CarSample` → `CarSample`, inside arrays too.
 fn short(ty: &str) -> String {
@@ -266,6 +293,53 @@ messages! {
         delay_max_ns: "delay: the upper end (ns)",
         probability: "drop: probability of dropping each reply",
         seed: "seed of the draws for this directive",
+    },
+    PeriodPhases {
+        scheduled_ns: "the period's start on the plant's absolute schedule",
+        woke_ns: "when the plant woke for it (0 in lockstep)",
+        sample_sent_ns: "when the plant published the period's sample",
+        ctrl_received_ns: "the answering command's `received_ns` (0: no answer in time)",
+        ctrl_sent_ns: "the answering command's `sent_ns` (0: no answer in time)",
+        command_seen_ns: "when the plant read that command (0: none in time)",
+        step_start_ns: "when the plant began the period's step",
+        step_done_ns: "when the step and its observation were done",
+    },
+    CarTelemetry {
+        x_front_m: "position of the car's front along the guideway (m)",
+        a_l_m_s2: "lateral acceleration max_k |ü_l + d_k θ̈_z| now (m/s², Eq. 47)",
+        a_v_m_s2: "vertical acceleration max_k |ü_v + d_k θ̈_y| now (m/s², Eq. 47)",
+        lateral_m: "lateral displacement of the midpoint u_lc (m)",
+        yaw_rad: "yaw θ_z (rad)",
+        vertical_m: "vertical displacement of the midpoint u_vc (m, up)",
+        pitch_rad: "pitch θ_y (rad, nose up)",
+        lateral_force_n: "the lateral force that acted (N)",
+        yaw_moment_nm: "the yaw moment that acted (N·m)",
+    },
+    Telemetry {
+        seq: "period number from 0 (the sample's `seq`)",
+        t_sim_s: "simulated time after the period's step (s)",
+        phases: "the period's instants (`PeriodPhases`, CLOCK_MONOTONIC ns; 0: did not happen)",
+        flags: "`FLAG_*` bits: missed, late wake-up, late reply, rejected, foreign, held, backup, zero, contact, overrun, stamps unknown",
+        state: "`RUN_ATTACHING` (0), `RUN_RUNNING` (1) or `RUN_ENDED` (2: the run's last sample)",
+        faults_active: "bit per fault kind active now (`FAULT_*`)",
+        verdict: "the exit status the run would end with now (0 flying, 3 contact, 5 controller lost, …); final with `RUN_ENDED`",
+        fault_entries_active: "bit i: entry i of the fault schedule is active (the first 64)",
+        misses_total: "deadline misses since the run began",
+        late_replies_total: "late replies since the run began",
+        rejected_total: "rejected commands since the run began",
+        foreign_total: "foreign commands since the run began",
+        period_ns: "the loop's period (ns)",
+        gap_z0_m: "nominal gap h_z0 (m)",
+        gap_band_m: "half-width of the band the gap is judged against (m)",
+        landing_gap_m: "gap at which a magnet lands on its skids (m; 0: only a closed gap is contact)",
+        supply_limit_v: "coil supply limit ±V",
+        magnets: "valid entries in the per-magnet arrays",
+        _reserved: "0",
+        car: "the car (`CarTelemetry`)",
+        gap_z_m: "per magnet: gap h_z (m)",
+        gap_z_rate_m_per_s: "per magnet: its rate (m/s)",
+        current_a: "per magnet: coil current (A)",
+        voltage_v: "per magnet: the voltage that acted over the period (V)",
     },
 }
 

@@ -11,6 +11,7 @@
 //! - [`rng`]: the one seeded PRNG (SplitMix64), identical on every platform;
 //! - [`rt`]: core pinning and real-time scheduling requests;
 //! - [`report`]: what a run writes (`summary.json`, `report.json`);
+//! - [`telemetry`]: what a run publishes each period for onlookers, and its phase stamps;
 //! - [`units`]: checked conversions of the durations users type;
 //! - `docs`: for the tests, the figures docs/MODEL.md quotes from runs (hidden).
 //!
@@ -31,4 +32,5 @@ pub mod report;
 pub mod rng;
 pub mod rt;
 pub mod scenario;
+pub mod telemetry;
 pub mod units;

@@ -79,6 +79,20 @@ pub struct LoopReport {
     pub late_wakeups: u64,
     /// Misses in periods where the plant woke in time: the loop's own misses.
     pub misses_excluding_late_wakeups: u64,
+    /// Every deadline miss attributed to one cause ([`crate::telemetry::MissCause`] names):
+    /// the values sum to `deadline_misses`; each miss is a row of `misses.csv`.
+    #[serde(default)]
+    pub misses_by_cause: BTreeMap<String, u64>,
+    /// Commands whose controller stamps (`received_ns`, `sent_ns`) were absent, zero, out of
+    /// order or in the future: their legs are reported unknown, never negative.
+    #[serde(default)]
+    pub unknown_stamps: u64,
+    /// Telemetry samples published, and those that could not be (no slot: a reader holding
+    /// every sample it was lent); the loop never waits for a reader.
+    #[serde(default)]
+    pub telemetry_published: u64,
+    #[serde(default)]
+    pub telemetry_failed: u64,
     /// When a command takes effect (`arrival`, `period-start`, `next-period`).
     #[serde(default)]
     pub command_timing: String,

@@ -58,8 +58,12 @@ pub fn run(args: RunArgs) -> Result<Ending> {
         Some(dir.timeseries_writer()?)
     };
     let clock = WallClock(cfg.waiting);
-    let every = args.output.timeseries_every;
-    let (outcome, csv) = rig::run::run::<Ipc, _, _>(model, &cfg, clock, run_id, csv, every)
+    let outputs = rig::run::Outputs {
+        timeseries: csv,
+        every: args.output.timeseries_every,
+        misses: Some(Box::new(dir.writer("misses.csv")?)),
+    };
+    let (outcome, csv) = rig::run::run::<Ipc, _, _>(model, &cfg, clock, run_id, outputs)
         .context("the real-time run failed")?;
     if let Some(w) = csv {
         dir.finish_timeseries(w)?;
@@ -208,6 +212,7 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
             FaultSideArg::Plant => FaultSide::Plant,
             FaultSideArg::Controller => FaultSide::Controller,
         },
+        allow_contact: args.output.allow_contact,
     })
 }
 

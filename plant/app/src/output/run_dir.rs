@@ -148,6 +148,13 @@ impl RunDir {
         self.write_file(MARKER, s.to_toml_string().as_bytes())
     }
 
+    /// A buffered writer of a new file `name` in the run.
+    pub fn writer(&self, name: &str) -> Result<BufWriter<File>> {
+        let p = self.path(name);
+        let f = File::create(&p).with_context(|| format!("cannot create {}", p.display()))?;
+        Ok(BufWriter::new(f))
+    }
+
     pub fn timeseries_writer(&self) -> Result<BufWriter<File>> {
         let p = self.path("timeseries.csv.partial");
         let f = File::create(&p).with_context(|| format!("cannot create {}", p.display()))?;

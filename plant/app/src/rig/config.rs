@@ -84,4 +84,6 @@ pub struct RunConfig {
     pub allow_overrun: bool,
     /// Who carries out the faults on the replies, in real time.
     pub fault_side: super::faults::FaultSide,
+    /// Contact is allowed (`--allow-contact`): the verdict the last telemetry sample carries.
+    pub allow_contact: bool,
 }

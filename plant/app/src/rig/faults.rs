@@ -240,6 +240,40 @@ impl FaultPlan {
         best.map(|i| &mut self.entries[i])
     }
 
+    /// Whether entry `e` is active at `seq`: within its window, or after it detected and not
+    /// yet recovered (a killed controller stays a fault until a restart answers).
+    fn open_at(e: &Entry, seq: u64) -> bool {
+        seq >= e.start_seq
+            && e.recovered_seq.is_none_or(|r| seq < r)
+            && (seq < e.end_seq
+                || e.detected_seq.is_some()
+                || matches!(e.fault, Fault::Restart { .. }) && e.injected_ns.is_some())
+    }
+
+    /// The faults active at `seq`: a bit per kind (`Telemetry::faults_active`) and a bit per
+    /// schedule entry (the first 64).
+    pub fn active(&self, seq: u64) -> (u32, u64) {
+        let (mut kinds, mut entries) = (0, 0);
+        for (i, e) in self.entries.iter().enumerate() {
+            if Self::open_at(e, seq) {
+                kinds |= maglev_shared::telemetry::fault_kind_bit(e.fault.name()).unwrap_or(0);
+                if i < 64 {
+                    entries |= 1 << i;
+                }
+            }
+        }
+        (kinds, entries)
+    }
+
+    /// Whether a miss at `seq` is an active fault's doing: one whose kind explains a miss and
+    /// that the controller carries out, or that stops or kills the controller. (A reply fault
+    /// the plant carries out itself is known reply by reply, not from its window.)
+    pub fn blames_miss(&self, seq: u64) -> bool {
+        self.entries.iter().any(|e| {
+            Self::open_at(e, seq) && explains(&e.fault, Event::Miss) && !self.plant_carried(e)
+        })
+    }
+
     /// Records an event of period `seq` (simulated time `t_s`, wall clock `now_ns`).
     pub fn event(&mut self, event: Event, seq: u64, t_s: f64, now_ns: u64) {
         let period_s = self.period_s;

@@ -9,6 +9,7 @@ use maglev_shared::contract::{
 use maglev_shared::faults::FaultDirective;
 use maglev_shared::ipc::{self, IpcError, IpcNode, PeerId, Received, Service};
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
+use maglev_shared::telemetry::Telemetry;
 
 #[derive(Debug, thiserror::Error)]
 pub enum LinkError {
@@ -74,6 +75,7 @@ type Factories<S> = (
     ipc::PubSubFactory<S, StateSample>,
     ipc::PubSubFactory<S, Command>,
     ipc::PubSubFactory<S, FaultDirective>,
+    ipc::PubSubFactory<S, Telemetry>,
     ipc::EventFactory<S>,
 );
 
@@ -86,6 +88,7 @@ pub struct PlantLink<S: Service> {
     state: ipc::Pub<S, StateSample>,
     command: ipc::Sub<S, Command>,
     control: ipc::Pub<S, FaultDirective>,
+    telemetry: ipc::Pub<S, Telemetry>,
     wake: ipc::WakeNotifier<S>,
     _factories: Factories<S>,
     /// Last, so it drops after the node and every port: a run leaves nothing, whichever way
@@ -103,6 +106,7 @@ impl<S: Service> PlantLink<S> {
         let state_f = ipc::create_pubsub::<S, StateSample>(&node, &run, Channel::State)?;
         let command_f = ipc::create_pubsub::<S, Command>(&node, &run, Channel::Command)?;
         let control_f = ipc::create_pubsub::<S, FaultDirective>(&node, &run, Channel::Control)?;
+        let telemetry_f = ipc::create_pubsub::<S, Telemetry>(&node, &run, Channel::Telemetry)?;
         let wake_f = ipc::create_wake(&node, &run)?;
         let wake = ipc::notifier(&wake_f)?;
         Ok(Self {
@@ -112,9 +116,17 @@ impl<S: Service> PlantLink<S> {
             state: ipc::publisher(&state_f, Channel::State)?,
             command: ipc::subscriber(&command_f, Channel::Command)?,
             control: ipc::publisher(&control_f, Channel::Control)?,
+            telemetry: ipc::publisher(&telemetry_f, Channel::Telemetry)?,
             wake,
             _factories: (
-                hello_f, welcome_f, setup_f, state_f, command_f, control_f, wake_f,
+                hello_f,
+                welcome_f,
+                setup_f,
+                state_f,
+                command_f,
+                control_f,
+                telemetry_f,
+                wake_f,
             ),
             _node: node,
             _leftovers: ipc::Leftovers::new(&run),
@@ -208,6 +220,17 @@ impl<S: Service> PlantLink<S> {
     #[inline]
     pub fn next_command(&self) -> Result<Option<Received<Command>>, LinkError> {
         Ok(ipc::receive(&self.command, Channel::Command)?)
+    }
+
+    /// Publishes a telemetry sample for onlookers. Never waits and never fails the run: a
+    /// sample that cannot be loaned (a reader holding every sample lent to it) is not sent,
+    /// and `false` says so.
+    #[inline]
+    pub fn publish_telemetry(&self, t: &Telemetry) -> bool {
+        match self.telemetry.loan_uninit() {
+            Ok(slot) => slot.write_payload(*t).send().is_ok(),
+            Err(_) => false,
+        }
     }
 
     /// Tells the controller the run is over.

@@ -9,7 +9,9 @@
 //!   [`ruling`]: which command acts (the degraded modes);
 //! - [`faults`]: the fault schedule and timeline; [`plant_side`]: faults the plant carries out
 //!   on its side of the link; [`status`]: the status line and memory samples;
-//!   [`spool`]: the time history written off the loop; [`report`]: the end table.
+//!   [`spool`]: records written off the loop; [`misses`]: every missed period explained
+//!   (`misses.csv`); [`telemetry`]: the period's trace and what onlookers get; [`report`]:
+//!   the end table.
 //!
 //! Nothing is left behind: the link's last part ([`maglev_shared::ipc::Leftovers`]) cleans the
 //! run's iceoryx2 files when it drops, whichever way the run ends.
@@ -20,6 +22,7 @@ pub mod config;
 pub mod controller;
 pub mod faults;
 pub mod link;
+pub mod misses;
 pub mod plant_side;
 pub mod reply;
 pub mod report;
@@ -28,6 +31,7 @@ pub mod run;
 pub mod spool;
 pub mod status;
 pub mod supervisor;
+pub mod telemetry;
 
 pub use config::{ControllerSource, OnLoss, Pace, RunConfig};
 

@@ -3,6 +3,7 @@
 
 use maglev_shared::latency::Percentiles;
 use maglev_shared::report::RunReport;
+use maglev_shared::telemetry::MissCause;
 
 fn row(name: &str, p: &Percentiles) -> String {
     let us = |v: u64| v as f64 / 1e3;
@@ -40,10 +41,26 @@ pub fn table(r: &RunReport) -> String {
         l.rejected_commands,
         l.overruns
     );
+    if l.deadline_misses > 0 {
+        s += "  misses by cause (misses.csv has each):";
+        for c in MissCause::ALL {
+            let n = l.misses_by_cause.get(c.name()).copied().unwrap_or(0);
+            if n > 0 {
+                s += &format!(" {} {n} ({})", c.name(), c.meaning());
+            }
+        }
+        s += "\n";
+    }
     s += &format!(
         "  foreign commands {} (ignored), premature {}, refused greetings {}, restarts {}\n",
         l.foreign_commands, l.premature_commands, l.refused_greetings, l.controller_restarts
     );
+    if l.unknown_stamps > 0 {
+        s += &format!(
+            "  commands with untrusted stamps {} (their legs unknown)\n",
+            l.unknown_stamps
+        );
+    }
     s += &format!(
         "  {:<22} {:>9} {:>9} {:>9} {:>9} {:>10} {:>9}\n",
         "latency (µs)", "p50", "p90", "p99", "p99.9", "max", "mean"

@@ -17,13 +17,16 @@ use super::config::{ControllerSource, Pace, RunConfig};
 use super::controller::{Attached, ControllerState};
 use super::faults::{Action, Event, FaultPlan, FaultSide};
 use super::link::PlantLink;
+use super::misses::{self, MissLog, PhaseRecord};
 use super::plant_side::{PeriodFaults, PlantSide};
 use super::reply::{classify, Verdict};
 use super::ruling::{rule, Ruling, Situation};
 use super::spool::Spool;
 use super::status::{rss_kb, Monitor, Status};
 use super::supervisor::SupervisorThread;
+use super::telemetry::{self, Trace};
 use super::RigError;
+use crate::ending::Ending;
 use crate::output::timeseries::CsvRows;
 use maglev_controller::ControlLaw;
 use maglev_plant::closed_loop::ClosedLoop;
@@ -40,8 +43,21 @@ use maglev_shared::messages::{Command, ControllerSetup, StateSample};
 use maglev_shared::report::{LoopReport, ProcessReport, RunReport, Summary};
 use maglev_shared::rt::{self, RtOutcome};
 use maglev_shared::scenario::CommandTiming;
+use maglev_shared::telemetry::{
+    MissCause, Telemetry, FLAG_BACKUP, FLAG_CONTACT, FLAG_FOREIGN, FLAG_HELD, FLAG_LATE_REPLY,
+    FLAG_LATE_WAKEUP, FLAG_MISSED, FLAG_OVERRUN, FLAG_REJECTED, FLAG_STAMPS_UNKNOWN, FLAG_ZERO,
+    RUN_ENDED, RUN_RUNNING, UNKNOWN_NS,
+};
 use std::io::Write;
 use std::time::Duration;
+
+/// Where a run's records go: the time history (every `every`-th period) and `misses.csv`, each
+/// written by a thread of its own.
+pub struct Outputs<W> {
+    pub timeseries: Option<W>,
+    pub every: u64,
+    pub misses: Option<Box<dyn Write + Send>>,
+}
 
 pub struct RunOutcome {
     pub summary: Summary,
@@ -188,6 +204,15 @@ struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
     sim: Simulation,
     observer: Observer,
     rows: Option<Spool<CsvRows<W>>>,
+    /// Every period's phases, to the writer that explains the misses.
+    phases: Spool<MissLog<Box<dyn Write + Send>>>,
+    /// This period's stamps and flags.
+    trace: Trace,
+    /// The sample onlookers get after each period, its run constants filled once.
+    telemetry: Telemetry,
+    /// Steps that did not converge so far (the verdict so far).
+    unconverged: u64,
+    contact: bool,
     sample: StateSample,
     /// The plant-side backup law runs in the shadow of the controller, on the same samples.
     backup: ControlLaw,
@@ -211,15 +236,13 @@ struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
     link: PlantLink<S>,
 }
 
-/// Runs the scenario over iceoryx2 service type `S` against `clock`. The time history goes to
-/// `csv` (every `every`-th period), written by a thread of its own ([`Spool`]).
+/// Runs the scenario over iceoryx2 service type `S` against `clock`, its records into `outputs`.
 pub fn run<S: Service, C: Clock, W: Write + Send + 'static>(
     model: Model,
     cfg: &RunConfig,
     clock: C,
     run_id: RunId,
-    csv: Option<W>,
-    every: u64,
+    outputs: Outputs<W>,
 ) -> Result<(RunOutcome, Option<W>), RigError> {
     let rss_start_kb = rss_kb();
     let prepared = prepare(&model, cfg)?;
@@ -256,8 +279,7 @@ pub fn run<S: Service, C: Clock, W: Write + Send + 'static>(
         ctl,
         plant_side,
         &prepared,
-        csv,
-        every,
+        outputs,
         rss_start_kb,
     )?;
     let ended = rig.run_periods()?;
@@ -278,10 +300,14 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         ctl: ControllerState,
         plant_side: Option<PlantSide>,
         prepared: &Prepared,
-        csv: Option<W>,
-        every: u64,
+        outputs: Outputs<W>,
         rss_start_kb: u64,
     ) -> Result<Self, RigError> {
+        let Outputs {
+            timeseries: csv,
+            every,
+            misses: misses_csv,
+        } = outputs;
         let magnets = model.vehicle.magnets;
         let supply_limit_v = model.control.supply_limit_v;
         let timing = model.scenario.command_timing;
@@ -295,13 +321,28 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             )?),
             Pace::Realtime => None,
         };
+        let telemetry = telemetry::for_run(&model, cfg.period_ns);
+        let causes = misses::cause_counts();
+        let phases = Spool::new(
+            MissLog::new(
+                misses_csv.unwrap_or_else(|| Box::new(std::io::sink())),
+                prepared.deadline_ns,
+                causes.clone(),
+            ),
+            misses::WORDS,
+            "phases",
+        )?;
         let sim = Simulation::new(model);
         let mut observer = Observer::new(&sim, csv.is_some().then_some(every));
         let mut rows = match csv {
             Some(w) => {
                 let spans = observer.record_spans();
                 let csv = CsvRows::new(w, spans)?;
-                Some(Spool::new(csv, TimeRow::word_count(spans.len()))?)
+                Some(Spool::new(
+                    csv,
+                    TimeRow::word_count(spans.len()),
+                    "timeseries",
+                )?)
             }
             None => None,
         };
@@ -314,7 +355,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         sim.sample(&mut sample);
         backup.clone().update(&sample, &mut held);
         let first_pid = ctl.pid.expect("attached");
-        let monitor = Monitor::new(rss_start_kb, first_pid);
+        let monitor = Monitor::new(rss_start_kb, first_pid, causes.clone());
         let start = clock.now_ns() + 1_000_000;
         let latency = LatencyRecorder::new(
             cfg.latency_log.as_deref(),
@@ -360,6 +401,11 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             sim,
             observer,
             rows,
+            phases,
+            trace: Trace::default(),
+            telemetry,
+            unconverged: 0,
+            contact: false,
             sample,
             backup,
             arrivals: Arrivals::new(timing, &held),
@@ -385,6 +431,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         let period_start = self.schedule.current_ns();
         let seq = self.sim.step_index();
         let t_s = self.sim.time_s();
+        self.trace = Trace::starting(period_start);
         self.inject_faults(seq);
         self.collect_restart();
         if self.ctl.waiting() {
@@ -399,6 +446,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         }
         if self.cfg.pace == Pace::Realtime {
             let woke = self.clock.wait_until(period_start);
+            self.trace.phases.woke_ns = woke;
             self.latency
                 .record(Metric::WakeupLate, woke.saturating_sub(period_start));
         }
@@ -412,7 +460,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         let fate = self.emulation.as_mut().map(|e| e.fate(seq));
         let reply = if fate == Some(Fate::Stalled) {
             // An emulated stall: the controller does not read this sample at all.
-            self.lp.deadline_misses += 1;
+            self.miss(true);
             Reply::Missed
         } else {
             // What came in since the last period, before this sample exists: late replies
@@ -420,12 +468,16 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             let mut pending = Pending::default();
             self.take_commands(seq, t_s, period_start, None, &mut pending)?;
             let sent = self.link.publish_state(&mut self.sample, self.cfg.notify)?;
+            self.trace.phases.sample_sent_ns = sent;
             let reply_deadline = match self.cfg.pace {
                 Pace::Realtime => period_start + self.deadline_ns,
                 Pace::Lockstep => sent + self.cfg.lockstep_timeout.as_nanos() as u64,
             };
             let late_wakeup = self.cfg.pace == Pace::Realtime && sent >= reply_deadline;
             self.lp.late_wakeups += u64::from(late_wakeup);
+            if late_wakeup {
+                self.trace.set(FLAG_LATE_WAKEUP);
+            }
             self.await_reply(
                 seq,
                 t_s,
@@ -438,7 +490,69 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         };
         let reply = self.arrive(reply, fate, seq, t_s);
         let ruling = self.account(reply, seq, t_s);
-        self.step(ruling, seq)
+        self.step(ruling, seq)?;
+        self.close_period(seq, t_s)
+    }
+
+    /// Counts a deadline miss of this period (once), and whether the plant knows a fault or a
+    /// lost controller caused it.
+    fn miss(&mut self, faulted: bool) {
+        if !self.trace.has(FLAG_MISSED) {
+            self.lp.deadline_misses += 1;
+            self.trace.set(FLAG_MISSED);
+        }
+        self.trace.faulted |= faulted;
+    }
+
+    /// The period's trace to the misses' writer and its telemetry to onlookers.
+    fn close_period(&mut self, seq: u64, t_s: f64) -> Result<(), RigError> {
+        let trace = self.trace;
+        self.phases.push(&PhaseRecord::Period {
+            seq,
+            t_s,
+            phases: trace.phases,
+            flags: trace.flags,
+            faulted: trace.faulted,
+        })?;
+        let verdict = self.verdict_so_far();
+        let t = &mut self.telemetry;
+        t.seq = seq;
+        t.phases = trace.phases;
+        t.flags = trace.flags;
+        t.state = RUN_RUNNING;
+        (t.faults_active, t.fault_entries_active) = self.plan.active(seq);
+        t.verdict = verdict;
+        t.misses_total = self.lp.deadline_misses;
+        t.late_replies_total = self.lp.late_replies;
+        t.rejected_total = self.lp.rejected_commands;
+        t.foreign_total = self.lp.foreign_commands;
+        self.publish_telemetry();
+        Ok(())
+    }
+
+    fn publish_telemetry(&mut self) {
+        if self.link.publish_telemetry(&self.telemetry) {
+            self.lp.telemetry_published += 1;
+        } else {
+            self.lp.telemetry_failed += 1;
+        }
+    }
+
+    /// The exit status the run would end with now (README, "Exit status").
+    fn verdict_so_far(&self) -> u32 {
+        let lost = self.ctl.lost && !self.ctl.attached;
+        let unconverged = self.unconverged as f64
+            > crate::ending::UNCONVERGED_LIMIT * self.lp.cycles.max(1) as f64;
+        let ending = if self.contact {
+            Ending::Contact
+        } else if lost {
+            Ending::ControllerLost
+        } else if unconverged {
+            Ending::Unconverged
+        } else {
+            Ending::Ok
+        };
+        u32::from(ending.code())
     }
 
     /// Sends the period's reply on its way: at its wall-clock arrival in real time, at its
@@ -459,20 +573,22 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 let deadline = self.deadline_ns as f64 / self.cfg.period_ns as f64;
                 if self.plant_side.is_some() && (due.period > seq || due.fraction > deadline) {
                     self.lp.late_replies += 1;
-                    self.lp.deadline_misses += 1;
+                    self.trace.set(FLAG_LATE_REPLY);
+                    self.miss(true);
                     self.lp.misses_excluding_late_wakeups += 1;
                     return Reply::LateOnly;
                 }
             }
             Some(Fate::Corrupt) => {
                 self.lp.rejected_commands += 1;
+                self.trace.set(FLAG_REJECTED);
                 self.plan
                     .event(Event::Rejected, seq, t_s, self.clock.now_ns());
-                self.lp.deadline_misses += 1;
+                self.miss(true);
                 return Reply::Missed;
             }
             Some(Fate::Dropped | Fate::Stalled) => {
-                self.lp.deadline_misses += 1;
+                self.miss(true);
                 return Reply::Missed;
             }
         }
@@ -575,6 +691,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             if !self.ctl.is_admitted(&received.sender) {
                 self.lp.foreign_commands += 1;
                 self.status.foreign_commands = self.lp.foreign_commands;
+                self.trace.set(FLAG_FOREIGN);
                 continue;
             }
             let c = received.value;
@@ -589,7 +706,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 self.supply_limit_v,
             );
             match (verdict, sent) {
-                (Verdict::Answer, Some(sent)) => {
+                (Verdict::Answer, Some(_)) => {
                     // Accepted by its deadline, so within its period (if the plant itself
                     // woke late, at the period's end).
                     let within = Due {
@@ -601,22 +718,34 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                         },
                     };
                     pending.answer = Some((c, within));
-                    self.record_latency(&c, sent, now);
+                    let p = &mut self.trace.phases;
+                    (p.ctrl_received_ns, p.ctrl_sent_ns, p.command_seen_ns) =
+                        (c.received_ns, c.sent_ns, now);
+                    self.record_latency();
                 }
                 (Verdict::Late, _) => {
                     self.lp.late_replies += 1;
+                    self.trace.set(FLAG_LATE_REPLY);
+                    self.phases.push(&PhaseRecord::LateReply {
+                        answers_seq: c.answers_seq,
+                        ctrl_received_ns: c.received_ns,
+                        ctrl_sent_ns: c.sent_ns,
+                        seen_ns: now,
+                    })?;
                     self.plan.event(Event::LateReply, seq, t_s, now);
                     self.arrivals.arrive(arrived, &c);
                     pending.late_acts |= self.arrivals.timing() != CommandTiming::PeriodStart;
                 }
                 (Verdict::Invalid, _) => {
                     self.lp.rejected_commands += 1;
+                    self.trace.set(FLAG_REJECTED);
                     self.plan.event(Event::Rejected, seq, t_s, now);
                 }
                 (Verdict::Answer, None) => self.lp.premature_commands += 1,
                 (Verdict::Unexpected, _) if c.answers_seq > seq => self.lp.premature_commands += 1,
                 (Verdict::Unexpected, _) => {
                     self.lp.rejected_commands += 1;
+                    self.trace.set(FLAG_REJECTED);
                     self.plan.event(Event::Rejected, seq, t_s, now);
                 }
             }
@@ -646,7 +775,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 if self.cfg.pace == Pace::Lockstep {
                     return Err(RigError::ControllerLost(self.cfg.lockstep_timeout));
                 }
-                self.lp.deadline_misses += 1;
+                self.miss(false);
                 self.lp.misses_excluding_late_wakeups += u64::from(!late_wakeup);
                 break;
             }
@@ -659,18 +788,20 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         })
     }
 
-    fn record_latency(&mut self, c: &Command, sent: u64, now: u64) {
+    /// The answered round trip's legs into the histograms; a leg whose stamps cannot be
+    /// trusted is left out and counted, never recorded as a made-up duration.
+    fn record_latency(&mut self) {
+        let legs = self.trace.phases.legs();
         let l = &mut self.latency;
-        l.record(Metric::RoundTrip, now.saturating_sub(sent));
-        l.record(
-            Metric::PlantToController,
-            c.received_ns.saturating_sub(sent),
-        );
-        l.record(
-            Metric::ControllerCompute,
-            c.sent_ns.saturating_sub(c.received_ns),
-        );
-        l.record(Metric::ControllerToPlant, now.saturating_sub(c.sent_ns));
+        l.record(Metric::RoundTrip, legs.round_trip_ns);
+        if legs.compute_ns == UNKNOWN_NS {
+            self.lp.unknown_stamps += 1;
+            self.trace.set(FLAG_STAMPS_UNKNOWN);
+            return;
+        }
+        l.record(Metric::PlantToController, legs.plant_to_controller_ns);
+        l.record(Metric::ControllerCompute, legs.compute_ns);
+        l.record(Metric::ControllerToPlant, legs.controller_to_plant_ns);
     }
 
     /// Books the period's reply against the controller and the fault plan, and rules on which
@@ -692,12 +823,18 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 self.plan.event(Event::Miss, seq, t_s, now);
                 if self.ctl.is_gone::<S>(&self.link.run) {
                     self.ctl.mark_lost();
+                    self.trace.faulted = true;
                     self.plan.event(Event::Lost, seq, t_s, now);
                     self.supervisor.request_cleanup(&self.link.run);
                 } else if self.ctl.consecutive_misses == self.cfg.lost_after {
                     self.plan.event(Event::Stalled, seq, t_s, now);
                 }
             }
+        }
+        if self.trace.has(FLAG_MISSED) && !self.trace.faulted {
+            // A fault the controller carries out, or a stopped or killed controller: the
+            // schedule says whose doing the miss is (the plant's own reply faults said so above).
+            self.trace.faulted = self.plan.blames_miss(seq);
         }
         // The shadow backup law sees every sample, so it is ready when needed.
         self.backup.update(&self.sample, &mut self.backup_cmd);
@@ -709,6 +846,12 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             consecutive_misses: self.ctl.consecutive_misses,
         };
         let ruling = rule(situation, self.hold_periods, self.cfg.on_loss);
+        self.trace.set(match ruling {
+            Ruling::Controller => 0,
+            Ruling::Held => FLAG_HELD,
+            Ruling::Backup => FLAG_BACKUP,
+            Ruling::Zero => FLAG_ZERO,
+        });
         self.lp.held_periods += u64::from(ruling == Ruling::Held);
         self.lp.backup_periods += u64::from(ruling == Ruling::Backup);
         self.lp.zero_periods += u64::from(ruling == Ruling::Zero);
@@ -718,6 +861,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
     /// Steps the physics with the ruling's command, observes, and advances the schedule.
     fn step(&mut self, ruling: Ruling, seq: u64) -> Result<(), RigError> {
         let t0 = self.clock.now_ns();
+        self.trace.phases.step_start_ns = t0;
         // The controller's commands act as they arrived; a degraded mode overrides them.
         let override_cmd = match ruling {
             Ruling::Controller | Ruling::Held => None,
@@ -742,18 +886,30 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             self.sim.step_frozen();
         }
         let t1 = self.clock.now_ns();
+        self.trace.phases.step_done_ns = t1;
         let _ = self.step_cost.record(t1 - t0);
-        if let Some(r) = CarReading::of(&self.sim) {
+        let reading = CarReading::of(&self.sim);
+        if let Some(r) = reading.as_ref() {
             self.plan.observe(seq + 1, r.gap_z_min, r.a_l, r.contact);
             self.status.gap_min_m = self.status.gap_min_m.min(r.gap_z_min);
+            if r.contact {
+                self.contact = true;
+                self.trace.set(FLAG_CONTACT);
+            }
         }
+        self.unconverged += u64::from(!self.sim.last_step().converged);
+        telemetry::fill_physics(&mut self.telemetry, &self.sim, reading.as_ref());
         self.lp.cycles += 1;
         self.status.cycles = self.lp.cycles;
         self.status.t_sim_s = self.sim.time_s();
         self.status.misses = self.lp.deadline_misses;
         self.status.late_replies = self.lp.late_replies;
         self.latency.tick(t1, self.status);
+        let overruns = self.schedule.overruns;
         self.schedule.advance(t1);
+        if self.schedule.overruns > overruns {
+            self.trace.set(FLAG_OVERRUN);
+        }
         Ok(())
     }
 
@@ -779,6 +935,8 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             first_pid,
             arrivals,
             plant_side,
+            phases,
+            mut telemetry,
             ..
         } = self;
         // A controller stopped by a stall is resumed, so it can read the shutdown.
@@ -808,11 +966,34 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             }
             None => None,
         };
+        let misses = phases.finish()?;
+        lp.misses_by_cause = MissCause::ALL
+            .iter()
+            .map(|c| (c.name().to_string(), misses.by_cause[c.index()]))
+            .collect();
+        let faults = plan.records();
+        // The last sample onlookers get: the run has ended, with the verdict the command will
+        // give (the same judgement).
+        let ending = crate::ending::of_crossing(
+            &summary,
+            ended == "interrupted",
+            crate::ending::controller_lost(&faults),
+            cfg.allow_contact,
+        );
+        telemetry.state = RUN_ENDED;
+        telemetry.verdict = u32::from(ending.code());
+        telemetry.faults_active = 0;
+        telemetry.fault_entries_active = 0;
+        if link.publish_telemetry(&telemetry) {
+            lp.telemetry_published += 1;
+        } else {
+            lp.telemetry_failed += 1;
+        }
         let report = RunReport {
             run_id: link.run.to_string(),
             loop_: lp,
             vehicle: summary.vehicle.clone(),
-            faults: plan.records(),
+            faults,
             processes: ProcessReport {
                 plant_pid: std::process::id(),
                 controller_pid: Some(first_pid),
@@ -876,6 +1057,7 @@ mod tests {
             physics: true,
             allow_overrun: false,
             fault_side: FaultSide::Plant,
+            allow_contact: false,
         }
     }
 
@@ -902,8 +1084,18 @@ mod tests {
         let controller = std::thread::spawn(move || client::run::<Local>(&client_cfg));
         let cfg = config(pace);
         let clock = WallClock(cfg.waiting);
-        let (outcome, csv) =
-            super::run::<Local, _, _>(model, &cfg, clock, run_id, Some(Vec::new()), 1).unwrap();
+        let (outcome, csv) = super::run::<Local, _, _>(
+            model,
+            &cfg,
+            clock,
+            run_id,
+            Outputs {
+                timeseries: Some(Vec::new()),
+                every: 1,
+                misses: None,
+            },
+        )
+        .unwrap();
         assert_eq!(
             controller.join().unwrap().unwrap(),
             Outcome::Ended,

@@ -1,8 +1,8 @@
-//! The time history written off the real-time thread.
+//! Records written off the real-time thread: the time history, and the phases of every period.
 //!
-//! The loop copies each row's raw words ([`TimeRow::to_words`]) into fixed chunks allocated and
-//! touched before the loop starts; a full chunk is handed to a writer thread, which formats and
-//! writes its rows and hands it back. The real-time thread never formats a number, never makes a
+//! The loop copies each record's raw words ([`Record::words`], e.g. [`TimeRow::to_words`]) into
+//! fixed chunks allocated and touched before the loop starts; a full chunk is handed to a writer
+//! thread, which formats and writes its records and hands it back. The real-time thread never formats a number, never makes a
 //! system call for the CSV, never allocates, and never touches a new page: a buffered file
 //! writer on the loop would stall it for the whole flush, and its buffer's pages, touched for the
 //! first time minutes into the run, read as memory growth.
@@ -18,16 +18,35 @@ use std::thread::JoinHandle;
 const CHUNK: usize = 16 * 1024;
 const CHUNKS: usize = 16;
 
-/// The writer thread's end: what becomes of the rows.
+/// What the loop copies in: a fixed number of plain words per record.
+pub trait Record {
+    type Word: Copy + Default + Send + 'static;
+    /// Appends the record's words.
+    fn words(&self, out: &mut Vec<Self::Word>);
+}
+
+impl Record for TimeRow {
+    type Word = f64;
+    fn words(&self, out: &mut Vec<f64>) {
+        self.to_words(out)
+    }
+}
+
+/// The writer thread's end: what becomes of the records.
 pub trait Drain: Send + 'static {
+    type Record: Record;
     type Output: Send + 'static;
-    /// Takes a chunk of whole rows' words.
-    fn drain(&mut self, words: &[f64]) -> io::Result<()>;
+    /// Takes a chunk of whole records' words.
+    fn drain(&mut self, words: &[<Self::Record as Record>::Word]) -> io::Result<()>;
     fn finish(self) -> io::Result<Self::Output>;
 }
 
+/// The words a drain takes.
+type WordOf<D> = <<D as Drain>::Record as Record>::Word;
+
 /// The time history's CSV: formatted on the writer thread, flushed at the end.
 impl<W: io::Write + Send + 'static> Drain for CsvRows<W> {
+    type Record = TimeRow;
     type Output = W;
     fn drain(&mut self, words: &[f64]) -> io::Result<()> {
         self.write_words(words)
@@ -40,9 +59,9 @@ impl<W: io::Write + Send + 'static> Drain for CsvRows<W> {
 }
 
 pub struct Spool<D: Drain> {
-    chunk: Vec<f64>,
-    to_writer: Option<SyncSender<Vec<f64>>>,
-    spares: Receiver<Vec<f64>>,
+    chunk: Vec<WordOf<D>>,
+    to_writer: Option<SyncSender<Vec<WordOf<D>>>>,
+    spares: Receiver<Vec<WordOf<D>>>,
     writer: Option<JoinHandle<io::Result<D::Output>>>,
     /// Words per row.
     row_words: usize,
@@ -50,26 +69,27 @@ pub struct Spool<D: Drain> {
     pub waits: u64,
 }
 
-fn touched_chunk() -> Vec<f64> {
+fn touched_chunk<T: Copy + Default>() -> Vec<T> {
     let mut c = Vec::with_capacity(CHUNK);
     // Write every page now (a zeroed allocation may be left untouched by the kernel).
-    c.resize(CHUNK, 1.0);
+    c.resize(CHUNK, T::default());
     std::hint::black_box(&mut c);
     c.clear();
     c
 }
 
 impl<D: Drain> Spool<D> {
-    /// A spool of rows of `row_words` words each ([`TimeRow::word_count`]) into `drain`.
-    pub fn new(mut drain: D, row_words: usize) -> io::Result<Self> {
+    /// A spool of records of `row_words` words each (e.g. [`TimeRow::word_count`]) into
+    /// `drain`, written by a thread named `name`.
+    pub fn new(mut drain: D, row_words: usize, name: &str) -> io::Result<Self> {
         assert!((1..=CHUNK).contains(&row_words), "a row fits a chunk");
-        let (to_writer, chunks) = sync_channel::<Vec<f64>>(CHUNKS);
-        let (to_loop, spares) = sync_channel::<Vec<f64>>(CHUNKS);
+        let (to_writer, chunks) = sync_channel::<Vec<WordOf<D>>>(CHUNKS);
+        let (to_loop, spares) = sync_channel::<Vec<WordOf<D>>>(CHUNKS);
         for _ in 1..CHUNKS {
             to_loop.send(touched_chunk()).expect("fresh channel");
         }
         let writer = std::thread::Builder::new()
-            .name("timeseries".into())
+            .name(name.into())
             .spawn(move || {
                 maglev_shared::rt::lower_this_thread();
                 for mut c in chunks {
@@ -90,13 +110,13 @@ impl<D: Drain> Spool<D> {
         })
     }
 
-    /// Copies a row in.
-    pub fn push(&mut self, row: &TimeRow) -> io::Result<()> {
+    /// Copies a record in.
+    pub fn push(&mut self, row: &D::Record) -> io::Result<()> {
         if self.chunk.len() + self.row_words > CHUNK {
             self.ship()?;
         }
         let before = self.chunk.len();
-        row.to_words(&mut self.chunk);
+        row.words(&mut self.chunk);
         debug_assert_eq!(self.chunk.len() - before, self.row_words);
         Ok(())
     }
@@ -155,6 +175,7 @@ mod tests {
     /// Collects the words.
     struct Words(Vec<f64>);
     impl Drain for Words {
+        type Record = TimeRow;
         type Output = Vec<f64>;
         fn drain(&mut self, words: &[f64]) -> io::Result<()> {
             self.0.extend_from_slice(words);
@@ -176,7 +197,7 @@ mod tests {
     #[test]
     fn every_row_arrives_whole_and_in_order_across_chunks() {
         let n = TimeRow::word_count(3);
-        let mut s = Spool::new(Words(Vec::new()), n).unwrap();
+        let mut s = Spool::new(Words(Vec::new()), n, "test").unwrap();
         let mut expected = Vec::new();
         for i in 0..40_000u32 {
             s.push(&row(i)).unwrap();
@@ -191,6 +212,7 @@ mod tests {
 
     struct Failing;
     impl Drain for Failing {
+        type Record = TimeRow;
         type Output = ();
         fn drain(&mut self, _: &[f64]) -> io::Result<()> {
             Err(io::Error::other("disk full"))
@@ -202,7 +224,7 @@ mod tests {
 
     #[test]
     fn a_failing_disk_is_an_error_for_the_loop_not_lost_rows() {
-        let mut s = Spool::new(Failing, TimeRow::word_count(3)).unwrap();
+        let mut s = Spool::new(Failing, TimeRow::word_count(3), "test").unwrap();
         let mut result = Ok(());
         for i in 0..(CHUNK * (CHUNKS + 2)) as u32 / 10 {
             result = s.push(&row(i));

@@ -1,8 +1,10 @@
 //! What the loop shows and samples once a second, off the real-time thread: the status line
 //! and the resident memory of both processes.
 
+use super::misses::CauseCounts;
 use maglev_shared::latency::{Histograms, Metric, OnInterval};
 use maglev_shared::report::MemoryReport;
+use maglev_shared::telemetry::MissCause;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -30,11 +32,23 @@ fn rss_kb_of(statm: &str) -> Option<u64> {
         .map(|pages| pages * 4)
 }
 
-/// The once-a-second status line.
-pub fn status_line(h: &Histograms, s: &Status) -> String {
+/// The once-a-second status line; `causes`: the misses attributed so far, by cause (a miss
+/// waits for its late reply before it is judged, so these may trail `misses` a little).
+pub fn status_line(h: &Histograms, s: &Status, causes: &[u64]) -> String {
     let rt = h.percentiles(Metric::RoundTrip);
+    let by_cause: Vec<String> = MissCause::ALL
+        .iter()
+        .zip(causes)
+        .filter(|(_, &n)| n > 0)
+        .map(|(c, n)| format!("{} {n}", c.short()))
+        .collect();
+    let by_cause = if by_cause.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", by_cause.join(", "))
+    };
     format!(
-        "t = {:7.2} s  cycles {:>8}  round trip p50 {:>6.1} p99 {:>7.1} max {:>8.1} µs  misses {:>5}  late {:>4}  foreign {:>4}  gap_min {:6.2} mm",
+        "t = {:7.2} s  cycles {:>8}  round trip p50 {:>6.1} p99 {:>7.1} max {:>8.1} µs  misses {:>5}{by_cause}  late {:>4}  foreign {:>4}  gap_min {:6.2} mm",
         s.t_sim_s,
         s.cycles,
         rt.p50 as f64 / 1e3,
@@ -52,10 +66,11 @@ pub struct Monitor {
     memory: Arc<Mutex<MemoryReport>>,
     /// The controller of the moment (a restart changes it), for its memory in the same samples.
     controller: Arc<AtomicU32>,
+    causes: CauseCounts,
 }
 
 impl Monitor {
-    pub fn new(rss_start_kb: u64, controller_pid: u32) -> Self {
+    pub fn new(rss_start_kb: u64, controller_pid: u32, causes: CauseCounts) -> Self {
         Self {
             memory: Arc::new(Mutex::new(MemoryReport {
                 rss_start_kb,
@@ -63,6 +78,7 @@ impl Monitor {
                 ..MemoryReport::default()
             })),
             controller: Arc::new(AtomicU32::new(controller_pid)),
+            causes,
         }
     }
 
@@ -70,6 +86,7 @@ impl Monitor {
     pub fn on_interval(&self, print_status: bool) -> OnInterval<Status> {
         let memory = self.memory.clone();
         let controller = self.controller.clone();
+        let causes = self.causes.clone();
         let mut intervals = 0u32;
         Box::new(move |h: &Histograms, s: &Status| {
             intervals += 1;
@@ -82,7 +99,8 @@ impl Monitor {
                 );
             }
             if print_status {
-                eprintln!("{}", status_line(h, s));
+                let counts: Vec<u64> = causes.iter().map(|c| c.load(Ordering::Relaxed)).collect();
+                eprintln!("{}", status_line(h, s, &counts));
             }
         })
     }
