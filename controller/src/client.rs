@@ -360,9 +360,9 @@ fn serve<S: Service>(
                 }
                 let now = monotonic_ns();
                 if now > last_seen + silence_ns {
-                    // Quiet for a while: is the plant still there? (Its node is the only other
-                    // one of the run; a dead or missing plant ends this client.)
-                    if ipc::alive_nodes::<S>(&cfg.run) <= 1 {
+                    // Quiet for a while: is the plant still there? (Its own node: onlookers
+                    // such as a viewer are nodes of the run too.)
+                    if matches!(ipc::node_alive::<S>(&cfg.run, plant), Ok(Some(false) | None)) {
                         return Ok(Outcome::PlantGone);
                     }
                     poll_faults(faults, &ports.control, plant, foreign)?;

@@ -391,6 +391,32 @@ pub fn node_states<S: Service>(run: &RunId) -> Result<(usize, usize), IpcError> 
     Ok((alive, dead))
 }
 
+/// Whether the node `peer` of the run is alive (`Some(true)`), dead (`Some(false)`: its
+/// process is gone, its files not yet cleaned) or not listed at all (`None`: gone and cleaned).
+/// Onlookers (a viewer) are nodes of the run too, so a peer is checked by its id, never by
+/// counting nodes.
+pub fn node_alive<S: Service>(run: &RunId, peer: &PeerId) -> Result<Option<bool>, IpcError> {
+    use iceoryx2::node::NodeView;
+    let mut found = None;
+    IpcNode::<S>::list(&run.iceoryx_config(), |state| {
+        match &state {
+            NodeState::Alive(v) if v.id() == peer => found = Some(true),
+            NodeState::Dead(v) if v.id() == peer => found = Some(false),
+            _ => {}
+        }
+        if found.is_some() {
+            CallbackProgression::Stop
+        } else {
+            CallbackProgression::Continue
+        }
+    })
+    .map_err(|source| IpcError::List {
+        run: run.to_string(),
+        source,
+    })?;
+    Ok(found)
+}
+
 /// Counts the run's nodes that iceoryx2 reports dead (a killed peer), cleaning none up. A node
 /// list that cannot be read counts as none dead.
 pub fn dead_nodes<S: Service>(run: &RunId) -> usize {

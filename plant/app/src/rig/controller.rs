@@ -170,8 +170,12 @@ impl ControllerState {
         match self.child.as_mut() {
             Some(c) if self.pending_restart.is_none() => c.exited().is_some(),
             _ => {
+                // The admitted node itself: an onlooker (a viewer) killed on the same run is a
+                // dead node too, and says nothing about the controller.
                 (self.consecutive_misses == 1 || self.consecutive_misses.is_multiple_of(100))
-                    && ipc::dead_nodes::<S>(run) > 0
+                    && self.peer.is_some_and(|p| {
+                        matches!(ipc::node_alive::<S>(run, &p), Ok(Some(false) | None))
+                    })
             }
         }
     }
