@@ -244,6 +244,6 @@ pub fn new_hist() -> Histogram<u64> {
     Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("valid bounds")
 }
 
-const _: () = assert!(std::mem::size_of::<StateSample>() == 1376);
+const _: () = assert!(std::mem::size_of::<StateSample>() == 1384);
 const _: () = assert!(std::mem::size_of::<Command>() == 304);
 const _: () = assert!(MAX_MAGNETS == 32);

@@ -323,9 +323,12 @@ fn latency(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
     out.section(
         "Round trip",
         &format!(
-            "{}\n1 kHz, {rounds} interleaved rounds × {seconds} s per variant (back to back: half that), merged; plant/ping on core 0, controller/pong on core 1; 1376 B sample out, 304 B command back.\n\n{}",
+            "{}\n1 kHz, {rounds} interleaved rounds × {seconds} s per variant (back to back: half that), merged; plant/ping on core 0, controller/pong on core 1; {} B sample out, {} B command back.\n\n{}\nThe loop variants' misses by cause (report.json → loop.misses_by_cause):\n\n{}",
+            std::mem::size_of::<maglev_shared::messages::StateSample>(),
+            std::mem::size_of::<maglev_shared::messages::Command>(),
             rt.table(),
-            rt.ratio_table()
+            rt.ratio_table(),
+            rt.cause_table()
         ),
     );
     let (rtj, ratios, setup) = rt.json();
@@ -342,6 +345,13 @@ fn latency(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
         "≤ 1.5×",
         format!("{p99:.2}×"),
         p99 <= 1.5,
+    );
+    let worst_round = rt.round_max("loop_vs_raw_p99").unwrap_or(f64::NAN);
+    out.target(
+        "loop (physics off) vs raw iceoryx2, p99, worst round",
+        "≤ 3×",
+        format!("{worst_round:.2}×"),
+        worst_round <= 3.0,
     );
     out.json.insert("round_trip".into(), rtj);
     // Beside any ratio another section put there.
@@ -416,6 +426,23 @@ fn physics(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
             json!(f),
         );
     }
+    let vs = p.vs_cyclictest();
+    if let Some(r) = vs {
+        ratios.insert(
+            "misses_10khz_vs_cyclictest".into(),
+            if r.is_finite() {
+                json!(r)
+            } else {
+                json!("inf")
+            },
+        );
+    }
+    out.target(
+        "10 kHz deadline misses (--rt, physics on) vs cyclictest's wake-ups later than a period",
+        "≤ 2×",
+        vs.map_or("cyclictest not installed".into(), |r| format!("{r:.2}×")),
+        vs.is_some_and(|r| r <= 2.0),
+    );
     out.json.insert("physics_10khz".into(), p.json());
     Ok(())
 }

@@ -51,9 +51,8 @@ pub struct Cyclic {
 }
 
 impl Cyclic {
-    /// Fraction of the wake-ups later than `us` (the overflows beyond the histogram counted
-    /// late), if it printed a histogram.
-    pub fn fraction_later_than(&self, us: u64) -> Option<f64> {
+    /// (wake-ups later than `us`, wake-ups) from the histogram, the overflows counted late.
+    pub fn later_than(&self, us: u64) -> (u64, u64) {
         let total: u64 = self.histogram.iter().map(|b| b.1).sum::<u64>() + self.overflows;
         let late: u64 = self
             .histogram
@@ -62,7 +61,7 @@ impl Cyclic {
             .map(|b| b.1)
             .sum::<u64>()
             + self.overflows;
-        (total > 0).then(|| late as f64 / total as f64)
+        (late, total)
     }
 }
 
@@ -367,7 +366,7 @@ mod tests {
         );
         assert!(parse_cyclictest("nothing").is_none());
         let c = parse_cyclictest(h).unwrap();
-        assert_eq!(c.fraction_later_than(2), Some(0.1));
-        assert_eq!(c.fraction_later_than(1000), Some(0.0));
+        assert_eq!(c.later_than(2), (10, 100));
+        assert_eq!(c.later_than(1000).0, 0);
     }
 }

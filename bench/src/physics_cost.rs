@@ -1,16 +1,20 @@
 //! What the physics costs a 10 kHz loop: `maglev-plant run --period-us 100 --rt --dma-latency`
 //! with the physics stepped and not (`--no-physics`), interleaved round by round, their deadline
-//! misses compared (`ratios.misses_10khz_physics_on_vs_off`); beside them, when it is installed,
-//! cyclictest at the same interval under SCHED_FIFO 80 with /dev/cpu_dma_latency held at 0: the
-//! fraction of its wake-ups later than a period, the machine's own floor.
+//! misses compared (`ratios.misses_10khz_physics_on_vs_off`) and each variant's misses by cause;
+//! interleaved with them, when it is installed, cyclictest at the same interval under
+//! SCHED_FIFO 80 with /dev/cpu_dma_latency held at 0: the fraction of its wake-ups later than a
+//! period, the machine's own floor (`ratios.misses_10khz_vs_cyclictest`: the loop's misses with
+//! physics per period over it).
 
 use crate::bins::Bins;
 use crate::loop_runs::{self, LoopSpec};
 use crate::pacing::{find_cyclictest, run_cyclictest, Cyclic};
 use crate::report::Table;
 use anyhow::Result;
+use maglev_shared::telemetry::MissCause;
 use serde::Serialize;
 use serde_json::{json, Value};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 pub const PERIOD_US: u64 = 100;
@@ -30,6 +34,8 @@ pub struct Side {
     /// The plant's per-period work at this rate, p50 / p99 (ns), from its reports.
     pub plant_step_p50_ns: u64,
     pub plant_step_p99_ns: u64,
+    /// Every miss by its cause (`report.json → loop.misses_by_cause`), summed over the rounds.
+    pub misses_by_cause: BTreeMap<String, u64>,
 }
 
 impl Side {
@@ -38,10 +44,36 @@ impl Side {
     }
 }
 
+/// cyclictest's rounds, summed.
+#[derive(Debug, Default, Clone, Serialize)]
+pub struct CyclicRounds {
+    pub command: String,
+    pub wakeups: u64,
+    /// Wake-ups later than a period.
+    pub late: u64,
+    pub max_us: u64,
+    pub late_per_round: Vec<u64>,
+}
+
+impl CyclicRounds {
+    fn add(&mut self, c: &Cyclic) {
+        let (late, total) = c.later_than(PERIOD_US);
+        self.command.clone_from(&c.command);
+        self.wakeups += total;
+        self.late += late;
+        self.max_us = self.max_us.max(c.max_us);
+        self.late_per_round.push(late);
+    }
+
+    pub fn late_fraction(&self) -> Option<f64> {
+        (self.wakeups > 0).then(|| self.late as f64 / self.wakeups as f64)
+    }
+}
+
 pub struct PhysicsCost {
     pub on: Side,
     pub off: Side,
-    pub cyclictest: Result<Cyclic, String>,
+    pub cyclictest: Result<CyclicRounds, String>,
     pub rounds: usize,
     pub seconds: f64,
 }
@@ -51,6 +83,11 @@ pub fn measure(bins: &Bins, rounds: usize, seconds: f64, work: &Path) -> Result<
         (s.sched_fifo, s.cpu_dma_latency) = (true, true);
         s
     });
+    let cyclic_bin = find_cyclictest().ok_or_else(|| {
+        "cyclictest is not installed (not on PATH): `apt-get install rt-tests` provides it"
+            .to_string()
+    });
+    let mut cyclictest = cyclic_bin.clone().map(|_| CyclicRounds::default());
     for r in 0..rounds {
         for (physics, side) in [true, false].into_iter().zip(sides.iter_mut()) {
             eprintln!(
@@ -77,21 +114,26 @@ pub fn measure(bins: &Bins, rounds: usize, seconds: f64, work: &Path) -> Result<
             side.cpu_dma_latency &= rt.cpu_dma_latency;
             side.plant_step_p50_ns = side.plant_step_p50_ns.max(l.plant_step_ns.p50);
             side.plant_step_p99_ns = side.plant_step_p99_ns.max(l.plant_step_ns.p99);
+            for (cause, n) in &l.misses_by_cause {
+                *side.misses_by_cause.entry(cause.clone()).or_default() += n;
+            }
+        }
+        // The machine's own floor, in the same round: SCHED_FIFO 80 and the CPU kept out of deep
+        // idle, as the loop has them.
+        if let (Ok(bin), Ok(sum)) = (&cyclic_bin, cyclictest.as_mut()) {
+            let secs = seconds.ceil().max(1.0) as u64;
+            eprintln!(
+                "  round {}/{rounds}: cyclictest -i {PERIOD_US} -p 80 ({secs} s)",
+                r + 1
+            );
+            let log = work.join("cyclictest-physics.log");
+            match run_cyclictest(bin, PERIOD_US, secs, &["-p", "80"], &log) {
+                Ok(c) => sum.add(&c),
+                Err(e) => cyclictest = Err(format!("{e:#}")),
+            }
         }
     }
     let [on, off] = sides;
-    let cyclictest = match find_cyclictest() {
-        Some(bin) => {
-            let secs = seconds.ceil().max(1.0) as u64;
-            eprintln!("  cyclictest -i {PERIOD_US} -p 80 ({secs} s)");
-            let log = work.join("cyclictest-physics.log");
-            run_cyclictest(&bin, PERIOD_US, secs, &["-p", "80"], &log).map_err(|e| format!("{e:#}"))
-        }
-        None => Err(
-            "cyclictest is not installed (not on PATH): `apt-get install rt-tests` provides it"
-                .into(),
-        ),
-    };
     Ok(PhysicsCost {
         on,
         off,
@@ -116,7 +158,27 @@ impl PhysicsCost {
         self.cyclictest
             .as_ref()
             .ok()
-            .and_then(|c| c.fraction_later_than(PERIOD_US))
+            .and_then(CyclicRounds::late_fraction)
+    }
+
+    /// The loop's misses (physics on) per period over cyclictest's wake-ups later than a period
+    /// per wake-up, when cyclictest ran (infinite when only the loop missed).
+    pub fn vs_cyclictest(&self) -> Option<f64> {
+        let c = self.cyclictest_late_fraction()?;
+        let l = self.on.miss_fraction();
+        Some(match (l, c) {
+            (l, c) if c > 0.0 => l / c,
+            (l, _) if l > 0.0 => f64::INFINITY,
+            _ => 1.0,
+        })
+    }
+
+    /// Misses by cause, a row per variant.
+    pub fn cause_table(&self) -> String {
+        cause_table(&[
+            ("on", &self.on.misses_by_cause),
+            ("off", &self.off.misses_by_cause),
+        ])
     }
 
     pub fn table(&self) -> String {
@@ -152,18 +214,25 @@ impl PhysicsCost {
         }
         let cyc = match (&self.cyclictest, self.cyclictest_late_fraction()) {
             (Ok(c), Some(f)) => format!(
-                "cyclictest at {PERIOD_US} µs (SCHED_FIFO 80, /dev/cpu_dma_latency 0): {:.3} % of {} wake-ups later than a period (max {} µs).",
+                "cyclictest at {PERIOD_US} µs (SCHED_FIFO 80, /dev/cpu_dma_latency 0), a round of its own in every round: {:.3} % of {} wake-ups later than a period (per round {}; max {} µs); the loop's misses (physics on) per period over that: {:.2}×.",
                 100.0 * f,
-                c.samples,
-                c.max_us
+                c.wakeups,
+                c.late_per_round
+                    .iter()
+                    .map(u64::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                c.max_us,
+                self.vs_cyclictest().unwrap_or(f64::NAN)
             ),
             (Ok(_), None) => "cyclictest printed no histogram.".into(),
             (Err(why), _) => why.clone(),
         };
         format!(
-            "{}\nMisses with physics / without (per period): {:.2}×. {cyc}\n",
+            "{}\nMisses with physics / without (per period): {:.2}×. {cyc}\n\nEvery miss by its cause (report.json → loop.misses_by_cause; docs/OUTPUTS.md):\n\n{}",
             t.render(),
-            self.ratio()
+            self.ratio(),
+            self.cause_table()
         )
     }
 
@@ -179,7 +248,9 @@ impl PhysicsCost {
                 Ok(c) => json!({
                     "available": true,
                     "command": c.command,
-                    "samples": c.samples,
+                    "samples": c.wakeups,
+                    "later_than_period": c.late,
+                    "later_than_period_per_round": c.late_per_round,
                     "max_us": c.max_us,
                     "later_than_period_fraction": self.cyclictest_late_fraction(),
                 }),
@@ -187,4 +258,25 @@ impl PhysicsCost {
             },
         })
     }
+}
+
+/// A table of misses by cause: a row per variant, a column per cause (and the sum, which is
+/// every miss: each is attributed once).
+pub fn cause_table(rows: &[(&str, &BTreeMap<String, u64>)]) -> String {
+    let mut head = vec!["variant".to_string()];
+    head.extend(MissCause::ALL.iter().map(|c| c.name().to_string()));
+    head.push("all".into());
+    let head: Vec<&str> = head.iter().map(String::as_str).collect();
+    let mut t = Table::new(&head);
+    for (name, by) in rows {
+        let mut r = vec![name.to_string()];
+        r.extend(
+            MissCause::ALL
+                .iter()
+                .map(|c| by.get(c.name()).copied().unwrap_or(0).to_string()),
+        );
+        r.push(by.values().sum::<u64>().to_string());
+        t.row(r);
+    }
+    t.render()
 }

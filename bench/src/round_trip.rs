@@ -117,7 +117,7 @@ pub fn variants() -> Vec<Variant> {
 }
 
 /// Counters summed over a loop variant's rounds.
-#[derive(Debug, Default, Clone, Copy, Serialize)]
+#[derive(Debug, Default, Clone, Serialize)]
 pub struct LoopCounts {
     pub cycles: u64,
     pub deadline_misses: u64,
@@ -125,6 +125,11 @@ pub struct LoopCounts {
     pub misses_excluding_late_wakeups: u64,
     pub late_replies: u64,
     pub overruns: u64,
+    /// Every miss by its cause (`report.json → loop.misses_by_cause`).
+    pub misses_by_cause: std::collections::BTreeMap<String, u64>,
+    /// The plant's per-period work inside the run, its largest p50 and max over the rounds (ns).
+    pub plant_step_p50_ns: u64,
+    pub plant_step_max_ns: u64,
 }
 
 pub struct Merged {
@@ -179,6 +184,11 @@ pub fn measure(bins: &Bins, rounds: usize, seconds: f64, work: &Path) -> Result<
                     c.misses_excluding_late_wakeups += l.misses_excluding_late_wakeups;
                     c.late_replies += l.late_replies;
                     c.overruns += l.overruns;
+                    for (cause, n) in &l.misses_by_cause {
+                        *c.misses_by_cause.entry(cause.clone()).or_default() += n;
+                    }
+                    c.plant_step_p50_ns = c.plant_step_p50_ns.max(l.plant_step_ns.p50);
+                    c.plant_step_max_ns = c.plant_step_max_ns.max(l.plant_step_ns.max);
                     m.rounds.push(Pcts::of(&run.round_trip));
                     m.total.add(&run.round_trip)?;
                     m.wakeup.add(&run.wakeup_late)?;
@@ -321,6 +331,25 @@ impl RoundTrips {
         t.render()
     }
 
+    /// The loop variants' misses by cause.
+    pub fn cause_table(&self) -> String {
+        let rows: Vec<(&str, &std::collections::BTreeMap<String, u64>)> = self
+            .merged
+            .iter()
+            .filter(|m| matches!(m.variant.kind, Kind::Loop(_)))
+            .map(|m| (m.variant.name, &m.loop_counts.misses_by_cause))
+            .collect();
+        crate::physics_cost::cause_table(&rows)
+    }
+
+    /// The largest per-round ratio of `key` (see [`Self::ratios`]).
+    pub fn round_max(&self, key: &str) -> Option<f64> {
+        self.ratios()
+            .into_iter()
+            .find(|(k, ..)| *k == key)
+            .map(|(_, _, rs)| rs.into_iter().fold(0.0, f64::max))
+    }
+
     pub fn ratio_table(&self) -> String {
         let mut t = Table::new(&["ratio", "merged", "per round (min – max)"]);
         for (k, v, rs) in self.ratios() {
@@ -350,7 +379,7 @@ impl RoundTrips {
                 Kind::Loop(_) => {
                     o.insert(
                         "loop".into(),
-                        serde_json::to_value(m.loop_counts).expect("plain data"),
+                        serde_json::to_value(&m.loop_counts).expect("plain data"),
                     );
                     o.insert(
                         "wakeup_late".into(),

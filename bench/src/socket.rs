@@ -1,4 +1,4 @@
-//! UNIX-domain-socket ping-pong (a stream socket with fixed-size frames: 1376-byte samples one
+//! UNIX-domain-socket ping-pong (a stream socket with fixed-size frames: 1384-byte samples one
 //! way, 304-byte commands back — the bytes of the same `#[repr(C)]` messages). The ping side
 //! always spins on a non-blocking socket (as the plant spins for its command); the pong side
 //! spins non-blocking (`busy`) or sleeps in a blocking `read` (`blocking`).

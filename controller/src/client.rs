@@ -5,7 +5,7 @@
 //! ([`ipc::Local`]).
 
 use crate::{ControlLaw, LawError};
-use maglev_shared::clock::{monotonic_ns, spin_until_ns};
+use maglev_shared::clock::{monotonic_ns, sleep_until_ns, spin_until_ns};
 use maglev_shared::contract::{
     Channel, Hello, Refusal, RunId, Welcome, ADMITTED, HANDSHAKE_MAGIC, HELLO, LAYOUT_HASH, READY,
     SHUTDOWN_SEQ,
@@ -23,12 +23,56 @@ pub enum Wait {
     Spin,
     /// Sleep on the iceoryx2 event the plant notifies after each sample.
     Event,
+    /// Sleep until `margin_ns` before the next sample is due (each sample says when:
+    /// `StateSample::next_ns`), then busy-poll: the latency of spinning for a fraction of the
+    /// core, so that SCHED_FIFO is safe (a task that spins all the time is stopped by the
+    /// kernel's RT throttling for 50 ms every second). `None`: a margin from the period.
+    Paced { margin_ns: Option<u64> },
+}
+
+/// The default margin of [`Wait::Paced`]: wake-ups on SCHED_FIFO with the CPU kept out of deep
+/// idle are late by 20–50 µs (p99) here, on the default scheduler by 150–330 µs
+/// (docs/LATENCY.md); never more than half the period, so the controller always sleeps some.
+pub fn default_margin_ns(period_ns: u64, realtime: bool) -> u64 {
+    let margin = if realtime { 50_000 } else { 300_000 };
+    margin.min(period_ns / 2)
+}
+
+/// When a paced controller sleeps: until `margin` before the next sample is due, never past a
+/// reply in flight; past a due sample by a whole period (a plant that stalled or fell behind),
+/// it polls every half margin instead of spinning.
+#[derive(Debug, Clone, Copy)]
+struct Pacer {
+    margin_ns: u64,
+    period_ns: u64,
+    next_ns: u64,
+}
+
+impl Pacer {
+    /// `None`: spin now.
+    fn wake_at(&self, now: u64, reply_due: Option<u64>) -> Option<u64> {
+        if self.next_ns == 0 {
+            return None;
+        }
+        let target = self.next_ns.saturating_sub(self.margin_ns);
+        let wake = if now < target {
+            target
+        } else if now > self.next_ns + self.period_ns {
+            now + (self.margin_ns / 2).max(1_000)
+        } else {
+            return None;
+        };
+        let wake = reply_due.map_or(wake, |d| wake.min(d));
+        (wake > now).then_some(wake)
+    }
 }
 
 #[derive(Debug, Clone)]
 pub struct ClientConfig {
     pub run: RunId,
     pub wait: Wait,
+    /// This process runs SCHED_FIFO (chooses [`Wait::Paced`]'s default margin).
+    pub realtime: bool,
     /// Give up attaching after this long.
     pub connect_timeout: Duration,
     /// While no sample comes for this long, check that the plant's node is still there.
@@ -36,6 +80,9 @@ pub struct ClientConfig {
     /// The plant's pid, when the plant started this controller: a Welcome from any other
     /// process is ignored (closes the race for the very first message).
     pub plant_pid: Option<u32>,
+    /// Called with each command just before it is sent, its stamps set: a controller built on
+    /// this client may instrument or alter it (the tests' deliberately slow or lying ones do).
+    pub before_send: Option<fn(&mut Command)>,
 }
 
 /// How a client's run ended.
@@ -143,7 +190,7 @@ pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
         )?,
         wake: match cfg.wait {
             Wait::Event => Some(ipc::listener(&ipc::open_wake(&node, run)?)?),
-            Wait::Spin => None,
+            Wait::Spin | Wait::Paced { .. } => None,
         },
     };
     ipc::send(&hello_pub, Channel::Hello, Hello::new(READY))?;
@@ -299,6 +346,17 @@ fn serve<S: Service>(
     foreign: &mut Foreign,
 ) -> Result<Outcome, IpcError> {
     let silence_ns = cfg.silence.as_nanos() as u64;
+    let period_ns = (law.period_s() * 1e9) as u64;
+    let mut pacer = match cfg.wait {
+        Wait::Paced { margin_ns } => Some(Pacer {
+            margin_ns: margin_ns
+                .unwrap_or_else(|| default_margin_ns(period_ns, cfg.realtime))
+                .min(period_ns),
+            period_ns,
+            next_ns: 0,
+        }),
+        _ => None,
+    };
     let mut cmd = Command::default();
     let mut last_seen = monotonic_ns();
     let mut in_flight = InFlight::default();
@@ -318,6 +376,9 @@ fn serve<S: Service>(
                     return Ok(Outcome::Ended);
                 }
                 last_seen = received;
+                if let Some(p) = pacer.as_mut() {
+                    p.next_ns = sample.next_ns;
+                }
                 let m = faults.for_sample(sample.seq);
                 if m.stall_ns > 0 {
                     // A stall: stop answering (and reading) for the whole duration.
@@ -342,6 +403,9 @@ fn serve<S: Service>(
                     continue;
                 }
                 cmd.sent_ns = monotonic_ns();
+                if let Some(f) = cfg.before_send {
+                    f(&mut cmd);
+                }
                 ipc::send(&ports.command, Channel::Command, cmd)?;
             }
             None => {
@@ -356,13 +420,21 @@ fn serve<S: Service>(
                             let _ = l.timed_wait(|_| {}, Duration::from_nanos(wait));
                         }
                     }
-                    None => std::hint::spin_loop(),
+                    None => {
+                        match pacer.and_then(|p| p.wake_at(monotonic_ns(), in_flight.next_due())) {
+                            Some(t) => sleep_until_ns(t),
+                            None => std::hint::spin_loop(),
+                        }
+                    }
                 }
                 let now = monotonic_ns();
                 if now > last_seen + silence_ns {
                     // Quiet for a while: is the plant still there? (Its own node: onlookers
                     // such as a viewer are nodes of the run too.)
-                    if matches!(ipc::node_alive::<S>(&cfg.run, plant), Ok(Some(false) | None)) {
+                    if matches!(
+                        ipc::node_alive::<S>(&cfg.run, plant),
+                        Ok(Some(false) | None)
+                    ) {
                         return Ok(Outcome::PlantGone);
                     }
                     poll_faults(faults, &ports.control, plant, foreign)?;

@@ -72,6 +72,11 @@ pub struct ControlLaw {
 }
 
 impl ControlLaw {
+    /// The control period the setup gave (s).
+    pub fn period_s(&self) -> f64 {
+        self.setup.period_s
+    }
+
     /// Validates the setup and prepares the integrators and the fit.
     pub fn new(setup: &ControllerSetup) -> Result<Self, LawError> {
         let k = setup.magnets as usize;

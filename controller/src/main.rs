@@ -17,6 +17,9 @@ enum Wait {
     Spin,
     /// Sleep on an iceoryx2 event the plant notifies after each sample.
     Event,
+    /// Sleep until shortly before each sample is due (the plant says when), then busy-poll:
+    /// spin latency for a fraction of the core, so SCHED_FIFO (--rt) is never throttled.
+    Paced,
 }
 
 #[derive(Debug, Parser)]
@@ -43,6 +46,10 @@ struct Cli {
     /// Ask for SCHED_FIFO and locked memory (reports plainly if refused).
     #[arg(long)]
     rt: bool,
+    /// With --wait paced: wake this long before each sample is due (µs). [default: 50 with
+    /// --rt, 300 without; at most half the period]
+    #[arg(long = "spin-us", value_name = "MICROSECONDS", value_parser = maglev_shared::units::parse_micros)]
+    spin_ns: Option<u64>,
     /// SCHED_FIFO priority with --rt.
     #[arg(long, default_value_t = 80)]
     rt_priority: i32,
@@ -95,7 +102,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
         wait: match cli.wait {
             Wait::Spin => client::Wait::Spin,
             Wait::Event => client::Wait::Event,
+            Wait::Paced => client::Wait::Paced {
+                margin_ns: cli.spin_ns,
+            },
         },
+        realtime: rt_outcome.sched_fifo,
+        before_send: None,
         connect_timeout: cli.connect_timeout_s,
         silence: cli.silence_s,
         plant_pid: cli.plant_pid,

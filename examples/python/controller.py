@@ -20,7 +20,7 @@ import time
 import iceoryx2 as iox2
 
 PROTOCOL_VERSION = 4
-LAYOUT_HASH = 0x1FEE52F26A1C3BDD
+LAYOUT_HASH = 0x3A4857E4DF902515
 MAX_MAGNETS = 32
 HANDSHAKE_MAGIC = int.from_bytes(b"MAGLEVH1", "little")
 HELLO, READY, ADMITTED = 0, 1, 1
@@ -47,7 +47,7 @@ CarSample = message("CarSample", [(n, F64) for n in (
     "lateral_m", "lateral_rate_m_per_s", "yaw_rad", "yaw_rate_rad_per_s",
     "vertical_m", "vertical_rate_m_per_s", "pitch_rad", "pitch_rate_rad_per_s")])
 StateSample = message("StateSample", [("seq", U64), ("t_sim_s", F64), ("sent_ns", U64),
-                                      ("magnets", U32), ("_reserved", U32), ("car", CarSample),
+                                      ("next_ns", U64), ("magnets", U32), ("_reserved", U32), ("car", CarSample),
                                       ("magnet", MagnetSample * MAX_MAGNETS)])
 Command = message("Command", [("answers_seq", U64), ("received_ns", U64), ("sent_ns", U64),
                               ("magnets", U32), ("_reserved", U32), ("lateral_force_n", F64),

@@ -243,6 +243,7 @@ messages! {
         seq: "period number from 0; `SHUTDOWN_SEQ` (u64::MAX) ends the run",
         t_sim_s: "simulated time at which the state holds (s)",
         sent_ns: "CLOCK_MONOTONIC when the plant sent it (ns)",
+        next_ns: "CLOCK_MONOTONIC of the next period's start on the plant's schedule (ns); 0 in lockstep",
         magnets: "valid entries in `magnet`",
         _reserved: "0",
         car: "the car's rigid-body state (`CarSample`)",
@@ -296,6 +297,7 @@ messages! {
     },
     PeriodPhases {
         scheduled_ns: "the period's start on the plant's absolute schedule",
+        wait_ns: "when the plant, its own work done, began to wait for it (0 in lockstep)",
         woke_ns: "when the plant woke for it (0 in lockstep)",
         sample_sent_ns: "when the plant published the period's sample",
         ctrl_received_ns: "the answering command's `received_ns` (0: no answer in time)",

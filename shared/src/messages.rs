@@ -54,6 +54,10 @@ pub struct StateSample {
     pub t_sim_s: f64,
     /// CLOCK_MONOTONIC when the plant sent it (ns); 0 offline.
     pub sent_ns: u64,
+    /// CLOCK_MONOTONIC of the next period's start on the plant's schedule (ns): a controller
+    /// may sleep until shortly before it instead of polling; 0 when there is no schedule
+    /// (lockstep, offline).
+    pub next_ns: u64,
     /// Number of valid entries in `magnet`.
     pub magnets: u32,
     pub _reserved: u32,
@@ -67,6 +71,7 @@ impl Default for StateSample {
             seq: 0,
             t_sim_s: 0.0,
             sent_ns: 0,
+            next_ns: 0,
             magnets: 0,
             _reserved: 0,
             car: CarSample::default(),

@@ -84,6 +84,17 @@ pub fn request_realtime(priority: i32, dma_latency: bool, out: &mut RtOutcome) -
     }
 }
 
+/// Puts the calling thread on the default scheduler at its inherited nice value (a thread of
+/// a SCHED_FIFO process whose work has no deadline, and whose children must not inherit the
+/// real-time policy). Best effort.
+pub fn normal_this_thread() {
+    let normal = libc::sched_param { sched_priority: 0 };
+    // SAFETY: acts on the calling thread only.
+    unsafe {
+        libc::sched_setscheduler(0, libc::SCHED_OTHER, &normal);
+    }
+}
+
 static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 extern "C" fn on_stop_signal(_: libc::c_int) {

@@ -24,7 +24,10 @@ pub const UNKNOWN_NS: u64 = u64::MAX;
 pub struct PeriodPhases {
     /// The period's start on the plant's absolute schedule.
     pub scheduled_ns: u64,
-    /// When the plant woke for it (0 in lockstep, which keeps no schedule).
+    /// When the plant, its own work for the previous period done, began to wait for this one
+    /// (0 in lockstep, which keeps no schedule).
+    pub wait_ns: u64,
+    /// When the plant woke for it (0 in lockstep).
     pub woke_ns: u64,
     /// When the plant published the period's sample.
     pub sample_sent_ns: u64,
@@ -42,7 +45,8 @@ pub struct PeriodPhases {
 /// A period's round trip split into its legs (ns; [`UNKNOWN_NS`] where a stamp is missing).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Legs {
-    /// How late the plant woke after the scheduled start.
+    /// How late the plant woke after the scheduled start (or after it began to wait, when its
+    /// own work ran past the start).
     pub wake_late_ns: u64,
     /// Sample published → received by the controller.
     pub plant_to_controller_ns: u64,
@@ -83,7 +87,7 @@ impl PeriodPhases {
             (UNKNOWN_NS, UNKNOWN_NS, UNKNOWN_NS)
         };
         Legs {
-            wake_late_ns: between(self.scheduled_ns, self.woke_ns),
+            wake_late_ns: between(self.scheduled_ns.max(self.wait_ns), self.woke_ns),
             plant_to_controller_ns: p2c,
             compute_ns: compute,
             controller_to_plant_ns: c2p,
@@ -344,6 +348,7 @@ mod tests {
     fn phases() -> PeriodPhases {
         PeriodPhases {
             scheduled_ns: 1_000,
+            wait_ns: 900,
             woke_ns: 1_010,
             sample_sent_ns: 1_100,
             ctrl_received_ns: 1_150,

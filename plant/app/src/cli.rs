@@ -329,6 +329,8 @@ pub enum ControllerWaitArg {
     Spin,
     /// The controller sleeps on an iceoryx2 event the plant notifies.
     Event,
+    /// The controller sleeps until shortly before each sample is due, then busy-polls.
+    Paced,
 }
 
 #[derive(Debug, Args)]
@@ -366,9 +368,10 @@ pub struct RunArgs {
     /// The controller binary to spawn. [default: maglev-controller beside this binary]
     #[arg(long, value_name = "PATH")]
     pub controller_bin: Option<PathBuf>,
-    /// How the spawned controller waits for samples.
-    #[arg(long, value_enum, default_value_t = ControllerWaitArg::Spin)]
-    pub controller_wait: ControllerWaitArg,
+    /// How the spawned controller waits for samples. [default: spin; paced with --rt, so that
+    /// the controller runs SCHED_FIFO too without being throttled]
+    #[arg(long, value_enum)]
+    pub controller_wait: Option<ControllerWaitArg>,
     /// Run id: names the services and the iceoryx2 files. [default: generated]
     #[arg(long)]
     pub run_id: Option<String>,

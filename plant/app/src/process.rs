@@ -38,14 +38,20 @@ pub struct Child {
 }
 
 impl Child {
-    /// Starts `cmd`; the child gets SIGTERM if the thread that started it ends.
+    /// Starts `cmd` on the default scheduler (a child asks for its own real-time policy); the
+    /// child gets SIGTERM if the thread that started it ends.
     pub fn spawn(cmd: &mut Command, name: &str) -> Result<Self, ChildError> {
-        // SAFETY: prctl is async-signal-safe; it only arms a signal for when the parent dies.
+        // SAFETY: prctl and sched_setscheduler are async-signal-safe system calls on the child.
         unsafe {
             cmd.pre_exec(|| {
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
                     return Err(std::io::Error::last_os_error());
                 }
+                // Fork copies the calling thread's policy: a controller forked from a SCHED_FIFO
+                // plant would spin at priority 80 and be throttled by the kernel (measured:
+                // 4.5 % of 10 kHz periods lost, docs/LATENCY.md).
+                let normal = libc::sched_param { sched_priority: 0 };
+                libc::sched_setscheduler(0, libc::SCHED_OTHER, &normal);
                 Ok(())
             });
         }

@@ -193,7 +193,11 @@ fn contract_json_gives_what_a_client_is_generated_from() {
         .unwrap();
     assert_eq!(
         (car["offset"].as_u64(), car["type"].as_str()),
-        (Some(32), Some("CarSample"))
+        (Some(40), Some("CarSample"))
     );
-    assert_eq!(layouts.len(), 8, "Hello, Welcome, MagnetSample, CarSample, StateSample, Command, ControllerSetup, FaultDirective");
+    assert_eq!(
+        layouts.len(),
+        11,
+        "Hello, Welcome, MagnetSample, CarSample, StateSample, Command, ControllerSetup, FaultDirective, PeriodPhases, CarTelemetry, Telemetry"
+    );
 }

@@ -187,7 +187,7 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
             },
         },
         controller: controller_source(args, run_id),
-        notify: args.controller_wait == ControllerWaitArg::Event
+        notify: controller_wait(args) == ControllerWaitArg::Event
             || args.controller == ControllerArg::External,
         plant_core: (!args.no_pin).then_some(args.plant_core),
         controller_core: (!args.no_pin).then_some(args.controller_core),
@@ -216,6 +216,16 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
     })
 }
 
+/// How the spawned controller waits: as asked, else paced with --rt (it may then run SCHED_FIFO)
+/// and spinning without.
+fn controller_wait(args: &RunArgs) -> ControllerWaitArg {
+    args.controller_wait.unwrap_or(if args.rt {
+        ControllerWaitArg::Paced
+    } else {
+        ControllerWaitArg::Spin
+    })
+}
+
 /// Who provides the controller, and with which flags the plant starts it.
 fn controller_source(args: &RunArgs, run_id: &RunId) -> ControllerSource {
     if args.controller == ControllerArg::External {
@@ -225,9 +235,10 @@ fn controller_source(args: &RunArgs, run_id: &RunId) -> ControllerSource {
         "--run-id".to_string(),
         run_id.to_string(),
         "--wait".into(),
-        match args.controller_wait {
+        match controller_wait(args) {
             ControllerWaitArg::Spin => "spin".into(),
             ControllerWaitArg::Event => "event".into(),
+            ControllerWaitArg::Paced => "paced".into(),
         },
         "--connect-timeout-s".into(),
         args.connect_timeout_s.as_secs_f64().to_string(),
@@ -239,9 +250,9 @@ fn controller_source(args: &RunArgs, run_id: &RunId) -> ControllerSource {
         a.extend(["--core".into(), args.controller_core.to_string()]);
     }
     // A busy-polling SCHED_FIFO controller never sleeps, so the kernel's RT throttling (95 % of
-    // each second) stops it for 50 ms a second: measured here, ~45 misses a second at 1 kHz.
-    // Only a controller that sleeps on events gets SCHED_FIFO.
-    if args.rt && args.controller_wait == ControllerWaitArg::Event {
+    // each second) stops it for 50 ms a second (docs/LATENCY.md): only a controller that sleeps
+    // (on events, or paced until shortly before each sample) gets SCHED_FIFO.
+    if args.rt && controller_wait(args) != ControllerWaitArg::Spin {
         a.extend([
             "--rt".into(),
             "--rt-priority".into(),

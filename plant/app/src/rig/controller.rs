@@ -8,10 +8,10 @@
 //! obeyed. A refused greeter is told why and ignored; the run goes on.
 
 use super::link::{Greeting, Handshake, LinkError, PlantLink};
-use super::supervisor::ControllerProcess;
-use maglev_shared::contract::{Refusal, RunId};
+use super::supervisor::{ControllerProcess, PeerWatch};
+use maglev_shared::contract::Refusal;
 use maglev_shared::faults::FaultDirective;
-use maglev_shared::ipc::{self, PeerId, Service};
+use maglev_shared::ipc::{PeerId, Service};
 use maglev_shared::messages::ControllerSetup;
 
 pub struct ControllerState {
@@ -165,17 +165,19 @@ impl ControllerState {
     }
 
     /// After a miss: is the controller's process still there? Cheap for the plant's own child
-    /// (waitpid); a hand-started one is looked up in iceoryx2's node list, now and then.
-    pub fn is_gone<S: Service>(&mut self, run: &RunId) -> bool {
+    /// (waitpid); a hand-started one is looked up in iceoryx2's node list by the supervisor
+    /// thread, asked on a streak's first miss and every 100th.
+    pub fn is_gone(&mut self, watch: &PeerWatch) -> bool {
         match self.child.as_mut() {
             Some(c) if self.pending_restart.is_none() => c.exited().is_some(),
             _ => {
                 // The admitted node itself: an onlooker (a viewer) killed on the same run is a
                 // dead node too, and says nothing about the controller.
-                (self.consecutive_misses == 1 || self.consecutive_misses.is_multiple_of(100))
-                    && self.peer.is_some_and(|p| {
-                        matches!(ipc::node_alive::<S>(run, &p), Ok(Some(false) | None))
-                    })
+                let Some(peer) = self.peer else { return false };
+                if self.consecutive_misses == 1 || self.consecutive_misses.is_multiple_of(100) {
+                    watch.ask(peer);
+                }
+                watch.gone()
             }
         }
     }

@@ -6,7 +6,7 @@
 //! How a miss is attributed (docs/OUTPUTS.md, "misses.csv"):
 //! - a miss the plant knows a fault or a lost controller caused is `controller_fault`;
 //! - otherwise the period's time up to the reply is split into legs — the plant's wake-up
-//!   lateness, the plant's own work (the previous period's step running into this one, and the
+//!   lateness, the plant's own work (the previous period's work running into this one, and the
 //!   bookkeeping before the publish), sample → controller, the controller's compute, command →
 //!   plant — and the cause is the leg that exceeded its typical value (its median over the
 //!   periods answered in time so far) by the most;
@@ -45,7 +45,7 @@ pub enum PhaseRecord {
 }
 
 /// Words per record.
-pub const WORDS: usize = 12;
+pub const WORDS: usize = 13;
 
 impl Record for PhaseRecord {
     type Word = u64;
@@ -61,6 +61,7 @@ impl Record for PhaseRecord {
                 0,
                 seq,
                 p.scheduled_ns,
+                p.wait_ns,
                 p.woke_ns,
                 p.sample_sent_ns,
                 p.ctrl_received_ns,
@@ -82,6 +83,7 @@ impl Record for PhaseRecord {
                 0,
                 0,
                 0,
+                0,
                 ctrl_received_ns,
                 ctrl_sent_ns,
                 seen_ns,
@@ -99,26 +101,27 @@ impl PhaseRecord {
         if w[0] == 1 {
             return Self::LateReply {
                 answers_seq: w[1],
-                ctrl_received_ns: w[5],
-                ctrl_sent_ns: w[6],
-                seen_ns: w[7],
+                ctrl_received_ns: w[6],
+                ctrl_sent_ns: w[7],
+                seen_ns: w[8],
             };
         }
         Self::Period {
             seq: w[1],
-            t_s: f64::from_bits(w[11]),
+            t_s: f64::from_bits(w[12]),
             phases: PeriodPhases {
                 scheduled_ns: w[2],
-                woke_ns: w[3],
-                sample_sent_ns: w[4],
-                ctrl_received_ns: w[5],
-                ctrl_sent_ns: w[6],
-                command_seen_ns: w[7],
-                step_start_ns: w[8],
-                step_done_ns: w[9],
+                wait_ns: w[3],
+                woke_ns: w[4],
+                sample_sent_ns: w[5],
+                ctrl_received_ns: w[6],
+                ctrl_sent_ns: w[7],
+                command_seen_ns: w[8],
+                step_start_ns: w[9],
+                step_done_ns: w[10],
             },
-            flags: w[10] as u32,
-            faulted: w[10] >> 32 != 0,
+            flags: w[11] as u32,
+            faulted: w[11] >> 32 != 0,
         }
     }
 }
@@ -135,7 +138,8 @@ pub fn cause_counts() -> CauseCounts {
 pub struct MissLegs {
     /// Wake-up lateness beyond the plant's own overrun.
     pub woke_late: Option<u64>,
-    /// The previous period's work past this period's start, plus the work before the publish.
+    /// The plant's own work past this period's start (it began to wait only after it), plus
+    /// its work between waking and the publish.
     pub overran: Option<u64>,
     pub to_controller: Option<u64>,
     pub compute: Option<u64>,
@@ -153,7 +157,6 @@ struct Miss {
     seq: u64,
     t_s: f64,
     phases: PeriodPhases,
-    prev_done_ns: u64,
     reply: Reply,
 }
 
@@ -175,17 +178,15 @@ impl Miss {
         if p.woke_ns == 0 {
             return self.controller_legs(MissLegs::default());
         }
-        let busy_until = self.prev_done_ns.max(scheduled);
-        let mut l = MissLegs {
+        let busy_until = p.wait_ns.max(scheduled);
+        let l = MissLegs {
             woke_late: Some(p.woke_ns.saturating_sub(busy_until)),
             overran: Some(
-                self.prev_done_ns.saturating_sub(scheduled)
-                    + p.sample_sent_ns.saturating_sub(p.woke_ns),
+                p.wait_ns.saturating_sub(scheduled) + p.sample_sent_ns.saturating_sub(p.woke_ns),
             ),
             ..MissLegs::default()
         };
-        l = self.controller_legs(l);
-        l
+        self.controller_legs(l)
     }
 
     fn controller_legs(&self, mut l: MissLegs) -> MissLegs {
@@ -217,21 +218,23 @@ pub fn attribute(
         (MissCause::PlantOverran, excess(legs.overran, typical[1])),
     ];
     let plant_spent = legs.woke_late.unwrap_or(0) + legs.overran.unwrap_or(0);
-    let worst_plant = plant
-        .iter()
-        .filter_map(|&(c, e)| e.map(|e| (c, e)))
-        .max_by_key(|&(_, e)| e);
+    // Where the plant's own share of the budget went (in absolute terms: when the plant cannot
+    // keep its schedule at all, its overrun is its typical value).
+    let plant_cause = if legs.woke_late.unwrap_or(0) > legs.overran.unwrap_or(0) {
+        MissCause::PlantWokeLate
+    } else {
+        MissCause::PlantOverran
+    };
     // The sample went out after the deadline: nothing the controller did could have saved it.
     if plant_spent >= deadline_ns {
-        if let Some((c, _)) = worst_plant {
-            return c;
-        }
+        return plant_cause;
     }
     if !replied {
         // Never answered: the plant is to blame only if it spent most of the budget itself.
-        return match worst_plant {
-            Some((c, _)) if 2 * plant_spent >= deadline_ns => c,
-            _ => MissCause::NoReply,
+        return if 2 * plant_spent >= deadline_ns {
+            plant_cause
+        } else {
+            MissCause::NoReply
         };
     }
     let controller = [
@@ -285,7 +288,6 @@ const REFRESH_EVERY: u64 = 512;
 pub struct MissLog<W: Write + Send + 'static> {
     out: W,
     deadline_ns: u64,
-    prev_done_ns: u64,
     pending: VecDeque<Miss>,
     rows: Vec<Row>,
     histograms: [Histogram<u64>; LEGS],
@@ -307,7 +309,6 @@ impl<W: Write + Send + 'static> MissLog<W> {
         Self {
             out,
             deadline_ns,
-            prev_done_ns: 0,
             pending: VecDeque::new(),
             rows: Vec::new(),
             histograms: std::array::from_fn(|_| h()),
@@ -330,10 +331,8 @@ impl<W: Write + Send + 'static> MissLog<W> {
                     seq,
                     t_s,
                     phases,
-                    prev_done_ns: self.prev_done_ns,
                     reply: if faulted { Reply::Fault } else { Reply::Never },
                 };
-                self.prev_done_ns = phases.step_done_ns;
                 if flags & FLAG_MISSED == 0 {
                     self.learn(&miss);
                 } else if faulted {
@@ -492,12 +491,14 @@ mod tests {
     fn period(seq: u64, wake: u64, pre: u64, to_c: u64, compute: u64, to_p: u64) -> PeriodPhases {
         let s = 1_000_000 * (seq + 1);
         let woke = s + wake * US;
+        let wait = s - 500 * US;
         let sent = woke + pre * US;
         let r = sent + to_c * US;
         let c = r + compute * US;
         let a = c + to_p * US;
         PeriodPhases {
             scheduled_ns: s,
+            wait_ns: wait,
             woke_ns: woke,
             sample_sent_ns: sent,
             ctrl_received_ns: r,
@@ -599,13 +600,11 @@ mod tests {
     }
 
     #[test]
-    fn the_previous_periods_step_running_into_this_one_is_the_plants_overrun() {
+    fn the_previous_periods_work_running_into_this_one_is_the_plants_overrun() {
         let mut records = ordinary();
-        // Period 9's step ends 700 µs into period 10; the plant wakes at once after it.
-        let mut p9 = period(9, 20, 5, 10, 30, 10);
-        p9.step_done_ns = 1_000_000 * 11 + 700 * US;
-        records[9] = rec(9, p9, false, false);
-        let p10 = period(10, 702, 5, 10, 30, 10);
+        // Period 9's work ends 700 µs into period 10; the plant wakes at once after it.
+        let mut p10 = period(10, 702, 5, 10, 30, 10);
+        p10.wait_ns = p10.scheduled_ns + 700 * US;
         records.push(rec(10, missed(p10), true, false));
         let (found, text) = causes(&records);
         assert_eq!(found, vec![MissCause::PlantOverran], "{text}");

@@ -248,7 +248,7 @@ pub fn run<S: Service, C: Clock, W: Write + Send + 'static>(
     let prepared = prepare(&model, cfg)?;
     // Started after pinning, so the supervisor (and the controller's fork) inherit the plant's
     // core instead of landing on the controller's.
-    let supervisor = SupervisorThread::start::<S>()?;
+    let supervisor = SupervisorThread::start::<S>(&run_id)?;
     let setup = model.controller_setup().ok_or(RigError::Uncontrolled)?;
     // In lockstep the plant emulates the timing faults in simulated time; in real time the
     // plant carries them out on its side of the link, or tells the controller to.
@@ -418,11 +418,24 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
 
     /// Every period until the scenario ends or a stop is asked for; how the run ended.
     fn run_periods(&mut self) -> Result<&'static str, RigError> {
+        #[cfg(test)]
+        let mut allocations = None;
         while !self.sim.finished() {
             if rt::stop_requested() {
                 return Ok("interrupted");
             }
+            #[cfg(test)]
+            if self.lp.cycles == tests::WARM_PERIODS {
+                allocations = Some(tests::allocations());
+            }
             self.period()?;
+        }
+        #[cfg(test)]
+        if let Some(a) = allocations {
+            tests::LOOP_ALLOCATIONS.store(
+                tests::allocations() - a,
+                std::sync::atomic::Ordering::Relaxed,
+            );
         }
         Ok("completed")
     }
@@ -445,6 +458,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             self.monitor.set_controller(pid);
         }
         if self.cfg.pace == Pace::Realtime {
+            self.trace.phases.wait_ns = self.clock.now_ns();
             let woke = self.clock.wait_until(period_start);
             self.trace.phases.woke_ns = woke;
             self.latency
@@ -457,6 +471,11 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 .acted(self.period_faults.stalled, seq, t_s, self.clock.now_ns());
         }
         self.sim.sample(&mut self.sample);
+        // When the next sample is due, so that a controller may sleep until just before it.
+        self.sample.next_ns = match self.cfg.pace {
+            Pace::Realtime => period_start + self.cfg.period_ns,
+            Pace::Lockstep => 0,
+        };
         let fate = self.emulation.as_mut().map(|e| e.fate(seq));
         let reply = if fate == Some(Fate::Stalled) {
             // An emulated stall: the controller does not read this sample at all.
@@ -821,7 +840,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             self.ctl.consecutive_misses += 1;
             if self.ctl.awaited() {
                 self.plan.event(Event::Miss, seq, t_s, now);
-                if self.ctl.is_gone::<S>(&self.link.run) {
+                if self.ctl.is_gone(self.supervisor.peer_watch()) {
                     self.ctl.mark_lost();
                     self.trace.faulted = true;
                     self.plan.event(Event::Lost, seq, t_s, now);
@@ -1029,6 +1048,44 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
 mod tests {
     use super::*;
     use crate::rig::clock::WallClock;
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::cell::Cell;
+    use std::sync::atomic::{AtomicU64, Ordering};
+
+    /// Counts every allocation per thread (this test binary's allocator).
+    struct Counting;
+
+    thread_local! {
+        static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+    }
+
+    // SAFETY: forwards to the system allocator; the count is a thread-local without drop.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+            let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
+            unsafe { System.alloc(layout) }
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+            unsafe { System.dealloc(ptr, layout) }
+        }
+        unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+            let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
+            unsafe { System.realloc(ptr, layout, new_size) }
+        }
+    }
+
+    #[global_allocator]
+    static ALLOCATOR: Counting = Counting;
+
+    /// Allocations made so far by the calling thread.
+    pub fn allocations() -> u64 {
+        ALLOCATIONS.with(Cell::get)
+    }
+
+    /// Periods the loop runs before its allocations are counted (first sends, first receives).
+    pub const WARM_PERIODS: u64 = 20;
+    /// The loop thread's allocations from its `WARM_PERIODS`-th period to its end.
+    pub static LOOP_ALLOCATIONS: AtomicU64 = AtomicU64::new(u64::MAX);
     use crate::rig::{ControllerSource, OnLoss, Pace, RunConfig};
     use maglev_controller::client::{self, ClientConfig, Outcome};
     use maglev_shared::ipc::Local;
@@ -1064,12 +1121,22 @@ mod tests {
     /// A whole loop in one process: the rig and the controller's client on iceoryx2's
     /// process-local service, the client in a thread of its own.
     fn run_in_process(tag: &str, pace: Pace) -> (RunOutcome, Vec<u8>) {
+        run_in_process_for(tag, pace, 0.3, Vec::new()).0
+    }
+
+    /// A loop of `duration_s` with `faults`; also the loop thread's allocations once warm.
+    fn run_in_process_for(
+        tag: &str,
+        pace: Pace,
+        duration_s: f64,
+        faults: Vec<maglev_shared::faults::Fault>,
+    ) -> ((RunOutcome, Vec<u8>), u64) {
         // One loop at a time: two spinning loops on two cores would measure each other.
         static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
         let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
         let scenario = Scenario {
             spans: 3,
-            duration_s: Some(0.3),
+            duration_s: Some(duration_s),
             ..Scenario::default()
         };
         let model = Model::build(&scenario).unwrap();
@@ -1077,12 +1144,15 @@ mod tests {
         let client_cfg = ClientConfig {
             run: run_id.clone(),
             wait: client::Wait::Spin,
+            realtime: false,
+            before_send: None,
             connect_timeout: Duration::from_secs(10),
             silence: Duration::from_secs(1),
             plant_pid: None,
         };
         let controller = std::thread::spawn(move || client::run::<Local>(&client_cfg));
-        let cfg = config(pace);
+        let mut cfg = config(pace);
+        cfg.faults = faults;
         let clock = WallClock(cfg.waiting);
         let (outcome, csv) = super::run::<Local, _, _>(
             model,
@@ -1101,7 +1171,33 @@ mod tests {
             Outcome::Ended,
             "the client ends with the run"
         );
-        (outcome, csv.unwrap())
+        // Read under the lock: the next loop resets it.
+        let allocations = LOOP_ALLOCATIONS.swap(u64::MAX, Ordering::Relaxed);
+        ((outcome, csv.unwrap()), allocations)
+    }
+
+    #[test]
+    fn once_running_the_loop_allocates_only_iceoryx2s_loans_faults_and_misses_included() {
+        use maglev_shared::faults::Fault;
+        // 1.5 s: a latency interval handed over, chunks of rows and phases shipped to their
+        // writers, a plant-side delay's misses and late replies, drops. (No stall: in one
+        // process its SIGSTOP would stop the test itself.)
+        let faults = vec![
+            "delay@0.6-0.8:300us-2ms".parse::<Fault>().unwrap(),
+            "drop@0.9-1.1:0.3".parse().unwrap(),
+        ];
+        let ((outcome, _), allocations) = run_in_process_for("alloc", Pace::Realtime, 1.5, faults);
+        let l = &outcome.report.loop_;
+        assert_eq!(l.cycles, 1500);
+        assert!(l.deadline_misses > 0 && l.late_replies > 0, "{l:?}");
+        // iceoryx2 0.10's `loan_uninit` allocates one Arc per sample (its
+        // ChunkMutSharedState): the state and the telemetry, two a period. Anything more is
+        // the loop's own.
+        let loans = 2 * (l.cycles - WARM_PERIODS);
+        assert_eq!(
+            allocations, loans,
+            "the loop thread allocated besides iceoryx2's loans once warm: {l:?}"
+        );
     }
 
     #[test]

@@ -3,8 +3,13 @@
 //! own so that neither fork/exec nor iceoryx2's cleanup runs on the real-time thread.
 
 use crate::process::{Child, ChildError};
+use maglev_shared::contract::RunId;
+use maglev_shared::ipc::PeerId;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::RecvTimeoutError;
+use std::sync::{Arc, Mutex};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SupervisorError {
@@ -62,6 +67,48 @@ enum Request {
 
 type Spawned = Result<(ControllerProcess, u64), SupervisorError>;
 
+/// Whether a hand-started controller's node is still alive, looked up by the supervisor thread
+/// when the loop asks: iceoryx2's node list is a directory scan that allocates, so it never runs
+/// on the real-time thread. The loop asks without blocking or allocating and reads the last
+/// answer ([`Self::gone`]), which comes a few milliseconds later.
+#[derive(Default)]
+pub struct PeerWatch {
+    asked: AtomicBool,
+    gone: AtomicBool,
+    peer: Mutex<Option<PeerId>>,
+}
+
+impl PeerWatch {
+    /// Asks for `peer`'s liveness to be looked up; a new peer clears the last answer.
+    pub fn ask(&self, peer: PeerId) {
+        let mut p = self.peer.lock().unwrap_or_else(|e| e.into_inner());
+        if *p != Some(peer) {
+            *p = Some(peer);
+            self.gone.store(false, Ordering::Relaxed);
+        }
+        self.asked.store(true, Ordering::Release);
+    }
+
+    /// The last answer: the peer asked about was seen dead or missing.
+    pub fn gone(&self) -> bool {
+        self.gone.load(Ordering::Acquire)
+    }
+
+    /// Looks the peer up if asked (on the supervisor thread).
+    fn answer(&self, alive: impl Fn(&PeerId) -> Option<bool>) {
+        if !self.asked.swap(false, Ordering::AcqRel) {
+            return;
+        }
+        let peer = *self.peer.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(p) = peer {
+            self.gone.store(alive(&p) != Some(true), Ordering::Release);
+        }
+    }
+}
+
+/// How often the supervisor thread looks whether the loop asked about the peer.
+const WATCH_EVERY: std::time::Duration = std::time::Duration::from_millis(10);
+
 /// A thread that starts controllers and cleans up after dead ones, so neither fork/exec nor
 /// iceoryx2's stale-resource cleanup runs on the real-time thread. Children are started from
 /// this thread, which lives as long as the run: PR_SET_PDEATHSIG fires when the thread that
@@ -69,22 +116,40 @@ type Spawned = Result<(ControllerProcess, u64), SupervisorError>;
 pub struct SupervisorThread {
     requests: std::sync::mpsc::Sender<Request>,
     replies: std::sync::mpsc::Receiver<Spawned>,
+    watch: Arc<PeerWatch>,
     handle: Option<std::thread::JoinHandle<()>>,
 }
 
 impl SupervisorThread {
-    /// Starts the thread; it cleans dead nodes of iceoryx2 service type `S`.
-    pub fn start<S: maglev_shared::ipc::Service>() -> std::io::Result<Self> {
+    /// Starts the thread; it cleans dead nodes of iceoryx2 service type `S` and watches the
+    /// peers of `run`.
+    pub fn start<S: maglev_shared::ipc::Service>(run: &RunId) -> std::io::Result<Self> {
         let clean: fn(&maglev_shared::contract::RunId) -> usize =
             maglev_shared::ipc::clean_dead_nodes::<S>;
         let dead: fn(&maglev_shared::contract::RunId) -> usize =
             maglev_shared::ipc::dead_nodes::<S>;
         let (requests, incoming) = std::sync::mpsc::channel::<Request>();
         let (reply, replies) = std::sync::mpsc::channel::<Spawned>();
+        let watch = Arc::new(PeerWatch::default());
+        let watched = (Arc::clone(&watch), run.clone());
         let handle = std::thread::Builder::new()
             .name("supervisor".into())
             .spawn(move || {
-                for r in incoming {
+                // Off the plant's real-time policy: its work (fork, cleanup) has no deadline.
+                maglev_shared::rt::normal_this_thread();
+                let (watch, run) = watched;
+                // A node list that cannot be read says nothing: the peer counts as alive.
+                let alive =
+                    |p: &PeerId| maglev_shared::ipc::node_alive::<S>(&run, p).unwrap_or(Some(true));
+                loop {
+                    let r = match incoming.recv_timeout(WATCH_EVERY) {
+                        Ok(r) => r,
+                        Err(RecvTimeoutError::Timeout) => {
+                            watch.answer(alive);
+                            continue;
+                        }
+                        Err(RecvTimeoutError::Disconnected) => break,
+                    };
                     match r {
                         Request::Spawn(spec) => {
                             let spawned = spawn_controller(&spec)
@@ -110,6 +175,7 @@ impl SupervisorThread {
         Ok(Self {
             requests,
             replies,
+            watch,
             handle: Some(handle),
         })
     }
@@ -137,6 +203,11 @@ impl SupervisorThread {
 
     pub fn poll_spawned(&self) -> Option<Spawned> {
         self.replies.try_recv().ok()
+    }
+
+    /// The hand-started controller's liveness, answered off the loop thread.
+    pub fn peer_watch(&self) -> &PeerWatch {
+        &self.watch
     }
 
     pub fn request_cleanup(&self, run: &maglev_shared::contract::RunId) {
