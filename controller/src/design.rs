@@ -21,6 +21,10 @@ pub enum Levitation {
         magnet: MagnetPlant,
         weights: Weights,
         design_period_s: f64,
+        /// The rigid frames the magnets ride on ([`ControllerSetup::groups`]): 1 for the rigid
+        /// car, the number of levitation modules for the module car (`magnet` is then one
+        /// magnet of a module).
+        groups: u32,
     },
 }
 
@@ -32,6 +36,8 @@ pub enum SetupError {
     Ems(#[from] DesignError),
     #[error("{magnets} magnets: the setup holds 1..={MAX_MAGNETS}")]
     Magnets { magnets: usize },
+    #[error("{magnets} magnets do not divide into {groups} equal groups")]
+    Groups { groups: u32, magnets: usize },
 }
 
 /// The setup of a car flying at `period_s`.
@@ -82,13 +88,23 @@ pub fn setup(
         yaw_rate_gain: g2,
         gap_y0_m: vehicle.gap_y0_m,
         offset_m,
+        groups: 1,
+        _reserved_groups: 0,
     };
     if let Levitation::Ems {
         magnet,
         weights,
         design_period_s,
+        groups,
     } = levitation
     {
+        if *groups == 0 || k % *groups as usize != 0 {
+            return Err(SetupError::Groups {
+                groups: *groups,
+                magnets: k,
+            });
+        }
+        s.groups = *groups;
         let EmsGains {
             k_gap_v_per_m,
             k_gap_rate_v_s_per_m,

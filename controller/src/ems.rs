@@ -22,6 +22,8 @@
 //! T Σ w_k e_k` (the least-squares pitch of the gap errors). For one magnet `S = ∫e`, the design's
 //! integral exactly; for K magnets only the two combinations a rigid car can change are
 //! integrated, the K − 2 others (how the weight is shared) are not, so no force fight can wind up.
+//! On the module car (`ControllerSetup::groups` > 1) the same holds per module: each group of
+//! magnets on one rigid frame has its own I_heave and I_pitch over its own offsets.
 //!
 //! Why the mid-range, not the mean, for heave: over a girder deflected under the car a rigid car
 //! cannot zero every gap, and the mean of a curved rail's gaps leaves the end magnets about twice
@@ -218,10 +220,37 @@ pub struct EmsLevitation {
     voltage0_v: f64,
     limit_v: f64,
     period_s: f64,
-    /// `d_k − d̄` and the pitch-fit weights `(d_k − d̄)/Σ(d_j − d̄)²`, from the law.
+    /// Per magnet `d_k − d̄` and the pitch-fit weights `(d_k − d̄)/Σ(d_j − d̄)²` over its group.
     centred: [f64; maglev_shared::params::MAX_MAGNETS],
-    integral_heave: f64,
-    integral_pitch: f64,
+    fit: [f64; maglev_shared::params::MAX_MAGNETS],
+    /// Magnets per group (the rigid frame the integrals act on) and the number of groups.
+    group_size: usize,
+    integral_heave: [f64; maglev_shared::params::MAX_MAGNETS],
+    integral_pitch: [f64; maglev_shared::params::MAX_MAGNETS],
+}
+
+/// The magnets' frames for [`EmsLevitation::new`]: per magnet its centred offset and pitch-fit
+/// weight within its group, and the groups' size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frames {
+    pub centred: [f64; maglev_shared::params::MAX_MAGNETS],
+    pub fit: [f64; maglev_shared::params::MAX_MAGNETS],
+    pub group_size: usize,
+}
+
+impl Frames {
+    /// One frame (the rigid car) of `magnets` magnets with these centred offsets and fit weights.
+    pub fn one(
+        magnets: usize,
+        centred: [f64; maglev_shared::params::MAX_MAGNETS],
+        fit: [f64; maglev_shared::params::MAX_MAGNETS],
+    ) -> Self {
+        Self {
+            centred,
+            fit,
+            group_size: magnets.max(1),
+        }
+    }
 }
 
 impl EmsLevitation {
@@ -230,7 +259,7 @@ impl EmsLevitation {
         set_point: (f64, f64, f64),
         limit_v: f64,
         period_s: f64,
-        centred: [f64; maglev_shared::params::MAX_MAGNETS],
+        frames: Frames,
     ) -> Self {
         let (gap0_m, flux0, voltage0_v) = set_point;
         Self {
@@ -240,21 +269,33 @@ impl EmsLevitation {
             voltage0_v,
             limit_v,
             period_s,
-            centred,
-            integral_heave: 0.0,
-            integral_pitch: 0.0,
+            centred: frames.centred,
+            fit: frames.fit,
+            group_size: frames.group_size.max(1),
+            integral_heave: [0.0; maglev_shared::params::MAX_MAGNETS],
+            integral_pitch: [0.0; maglev_shared::params::MAX_MAGNETS],
         }
     }
 
-    /// One period: the voltages of the K magnets from their gaps, gap rates and currents.
-    /// `fit` holds the pitch-fit weights of the K magnets.
-    pub fn update(
+    /// One period: the voltages of the K magnets from their gaps, gap rates and currents, group
+    /// by group (each group's integrals over its own heave and pitch).
+    pub fn update(&mut self, magnets: &[maglev_shared::messages::MagnetSample], volts: &mut [f64]) {
+        let n = self.group_size;
+        for (g, (m, v)) in magnets.chunks(n).zip(volts.chunks_mut(n)).enumerate() {
+            self.update_group(g, m, v);
+        }
+    }
+
+    /// The law of one group `g` (magnets `g·n ..`).
+    fn update_group(
         &mut self,
+        g: usize,
         magnets: &[maglev_shared::messages::MagnetSample],
-        fit: &[f64],
         volts: &mut [f64],
     ) {
-        let g = &self.gains;
+        let gains = &self.gains;
+        let first = g * self.group_size;
+        let (heave, pitch) = (self.integral_heave[g], self.integral_pitch[g]);
         let (mut lowest, mut highest, mut pitch_e) = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
         let mut saturated = false;
         for (i, (m, v)) in magnets.iter().zip(volts.iter_mut()).enumerate() {
@@ -272,30 +313,31 @@ impl EmsLevitation {
                 };
             lowest = lowest.min(e);
             highest = highest.max(e);
-            pitch_e += fit[i] * e;
-            let integral = self.integral_heave + self.centred[i] * self.integral_pitch;
+            pitch_e += self.fit[first + i] * e;
+            let integral = heave + self.centred[first + i] * pitch;
             let u = self.voltage0_v
-                - (g.k_gap_v_per_m * e
-                    + g.k_gap_rate_v_s_per_m * rate
-                    + g.k_flux_v_m_per_a * flux
-                    + g.k_integral_v_per_m_s * integral);
+                - (gains.k_gap_v_per_m * e
+                    + gains.k_gap_rate_v_s_per_m * rate
+                    + gains.k_flux_v_m_per_a * flux
+                    + gains.k_integral_v_per_m_s * integral);
             *v = u.clamp(-self.limit_v, self.limit_v);
             saturated |= v.abs() >= self.limit_v;
         }
-        // Anti-windup: while any magnet is at the supply limit the integrals hold.
+        // Anti-windup: while any magnet of the group is at the supply limit its integrals hold.
         if !saturated {
-            self.integral_heave += self.period_s * 0.5 * (lowest + highest);
-            self.integral_pitch += self.period_s * pitch_e;
+            self.integral_heave[g] += self.period_s * 0.5 * (lowest + highest);
+            self.integral_pitch[g] += self.period_s * pitch_e;
         }
     }
 
+    /// The first group's heave and pitch integrals (the rigid car's).
     pub fn integrals(&self) -> (f64, f64) {
-        (self.integral_heave, self.integral_pitch)
+        (self.integral_heave[0], self.integral_pitch[0])
     }
 
     pub fn reset(&mut self) {
-        self.integral_heave = 0.0;
-        self.integral_pitch = 0.0;
+        self.integral_heave = [0.0; maglev_shared::params::MAX_MAGNETS];
+        self.integral_pitch = [0.0; maglev_shared::params::MAX_MAGNETS];
     }
 }
 

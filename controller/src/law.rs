@@ -19,7 +19,7 @@ use maglev_shared::messages::{Command, ControllerSetup, StateSample, LAW_EMS, LA
 use maglev_shared::params::{LateralReference, MAX_MAGNETS};
 
 use crate::design::ems_gains;
-use crate::ems::EmsLevitation;
+use crate::ems::{EmsLevitation, Frames};
 use crate::pi::{Pi, PiError};
 
 /// State weight k_w of the lateral LQR. Any positive value gives the same gains (only
@@ -43,6 +43,8 @@ pub enum LawError {
     LevitationLaw(u32),
     #[error("PI of the levitation loop: {0}")]
     Pi(#[from] PiError),
+    #[error("setup groups = {groups} does not divide its {magnets} magnets into equal groups")]
+    Groups { groups: u32, magnets: u32 },
     #[error("EMS feed-forward voltage V0 = {v0} V is outside the supply limit ±{limit_v} V")]
     V0OutsideLimit { v0: f64, limit_v: f64 },
 }
@@ -115,18 +117,32 @@ impl ControlLaw {
         if let Some((index, &value)) = offsets.iter().enumerate().find(|(_, d)| !d.is_finite()) {
             return Err(LawError::Offset { index, value });
         }
-        let mean_offset_m = offsets.iter().sum::<f64>() / k as f64;
-        let spread: f64 = offsets.iter().map(|d| (d - mean_offset_m).powi(2)).sum();
-        let scale = offsets.iter().fold(0.0f64, |m, d| m.max(d * d));
-        let mut yaw_weight = [0.0; MAX_MAGNETS];
-        let mut centred = [0.0; MAX_MAGNETS];
-        // Below this the offsets are one point (to rounding): yaw cannot be fitted.
-        if spread > 1e-12 * scale {
-            for ((w, c), d) in yaw_weight.iter_mut().zip(&mut centred).zip(offsets) {
-                *w = (d - mean_offset_m) / spread;
-                *c = d - mean_offset_m;
-            }
+        let (mean_offset_m, yaw_weight, centred) = fit_weights(offsets);
+        let groups = setup.groups as usize;
+        if groups == 0 || !k.is_multiple_of(groups) {
+            return Err(LawError::Groups {
+                groups: setup.groups,
+                magnets: setup.magnets,
+            });
         }
+        let group_size = k / groups;
+        // Each group's integrals are over its own frame: its own centred offsets and fit.
+        let frames = if groups == 1 {
+            Frames::one(k, centred, yaw_weight)
+        } else {
+            let mut f = Frames {
+                centred: [0.0; MAX_MAGNETS],
+                fit: [0.0; MAX_MAGNETS],
+                group_size,
+            };
+            for (g, d) in offsets.chunks(group_size).enumerate() {
+                let (_, w, c) = fit_weights(d);
+                let at = g * group_size;
+                f.fit[at..at + group_size].copy_from_slice(&w[..group_size]);
+                f.centred[at..at + group_size].copy_from_slice(&c[..group_size]);
+            }
+            f
+        };
         let levitation = match setup.levitation_law {
             LAW_PAPER_PI => {
                 let pi = Pi::new(
@@ -156,7 +172,7 @@ impl ControlLaw {
                     (setup.gap_z0_m, setup.gamma_z0, setup.voltage0_v),
                     setup.supply_limit_v,
                     setup.period_s,
-                    centred,
+                    frames,
                 ))
             }
             other => return Err(LawError::LevitationLaw(other)),
@@ -191,11 +207,7 @@ impl ControlLaw {
                     *v = pi.update(m.gap_z_m, m.current_a);
                 }
             }
-            Levitation::Ems(ems) => ems.update(
-                &sample.magnet[..k],
-                &self.yaw_weight[..k],
-                &mut cmd.voltage_v[..k],
-            ),
+            Levitation::Ems(ems) => ems.update(&sample.magnet[..k], &mut cmd.voltage_v[..k]),
         }
         cmd.voltage_v[k..].fill(0.0);
 
@@ -263,6 +275,24 @@ impl ControlLaw {
             Levitation::Ems(e) => e.reset(),
         }
     }
+}
+
+/// The rigid-body fit over magnets at `offsets`: their mean d̄, the pitch (yaw) weights
+/// `(d_k − d̄)/Σ(d_j − d̄)²` and the centred offsets `d_k − d̄` (both zero when the offsets are one
+/// point to rounding: pitch and yaw cannot be fitted).
+fn fit_weights(offsets: &[f64]) -> (f64, [f64; MAX_MAGNETS], [f64; MAX_MAGNETS]) {
+    let mean = offsets.iter().sum::<f64>() / offsets.len() as f64;
+    let spread: f64 = offsets.iter().map(|d| (d - mean).powi(2)).sum();
+    let scale = offsets.iter().fold(0.0f64, |m, d| m.max(d * d));
+    let mut weight = [0.0; MAX_MAGNETS];
+    let mut centred = [0.0; MAX_MAGNETS];
+    if spread > 1e-12 * scale {
+        for ((w, c), d) in weight.iter_mut().zip(&mut centred).zip(offsets) {
+            *w = (d - mean) / spread;
+            *c = d - mean;
+        }
+    }
+    (mean, weight, centred)
 }
 
 #[cfg(test)]

@@ -58,7 +58,8 @@ ControllerSetup = message("ControllerSetup", [
         "supply_limit_v", "voltage0_v", "gamma_z0", "gap_z0_m", "kp", "ki", "k_gap_v_per_m",
         "k_gap_rate_v_s_per_m", "k_flux_v_m_per_a", "k_integral_v_per_m_s", "lateral_static_n",
         "lateral_gain_n_per_m", "lateral_rate_gain_n_s_per_m", "yaw_scale_m", "yaw_gain",
-        "yaw_rate_gain", "gap_y0_m")] + [("offset_m", F64 * MAX_MAGNETS)])
+        "yaw_rate_gain", "gap_y0_m")] + [("offset_m", F64 * MAX_MAGNETS), ("groups", U32),
+                                         ("_reserved_groups", U32)])
 MESSAGES = [Hello, Welcome, MagnetSample, CarSample, StateSample, Command, ControllerSetup]
 
 
@@ -80,20 +81,34 @@ def now_ns():
     return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
 
 
+def fit(d):
+    """The rigid-body fit over offsets d: their mean, the pitch (yaw) weights, the centred offsets."""
+    mean = sum(d) / len(d)
+    spread = sum((x - mean) ** 2 for x in d)
+    scale = max(x * x for x in d)
+    ok = spread > 1e-12 * scale
+    return mean, [(x - mean) / spread if ok else 0.0 for x in d], [x - mean if ok else 0.0 for x in d]
+
+
 class Law:
     """docs/PROTOCOL.md, "The law, from the setup alone", step by step."""
 
     def __init__(self, s):
         self.s, self.k = s, s.magnets
         d = [s.offset_m[i] for i in range(self.k)]
-        self.mean = sum(d) / self.k
-        spread = sum((x - self.mean) ** 2 for x in d)
-        scale = max(x * x for x in d)
-        fit = spread > 1e-12 * scale
-        self.w = [(x - self.mean) / spread if fit else 0.0 for x in d]
-        self.c = [x - self.mean if fit else 0.0 for x in d]
+        self.mean, self.w, self.c = fit(d)
+        self.n = self.k // s.groups       # magnets per group (one rigid frame each)
+        if s.groups == 1:
+            self.gw, self.gc = self.w, self.c
+        else:                             # each group's own fit (docs/PROTOCOL.md)
+            self.gw, self.gc = [], []
+            for g in range(s.groups):
+                _, w, c = fit(d[g * self.n:(g + 1) * self.n])
+                self.gw += w
+                self.gc += c
         self.pi = [0.0] * self.k          # paper: one integral per magnet
-        self.s_h = self.s_p = 0.0         # EMS: heave and pitch integrals
+        self.s_h = [0.0] * s.groups       # EMS: heave and pitch integrals, per group
+        self.s_p = [0.0] * s.groups
 
     def paper(self, m, cmd):
         s, lim = self.s, self.s.supply_limit_v
@@ -112,25 +127,29 @@ class Law:
             cmd.voltage_v[i] = min(max(v, -lim), lim)
 
     def ems(self, m, cmd):
+        for g in range(self.s.groups):
+            self.ems_group(g, m, cmd)
+
+    def ems_group(self, g, m, cmd):
         s, lim = self.s, self.s.supply_limit_v
         lowest, highest, pitch_e, saturated = float("inf"), float("-inf"), 0.0, False
-        for i in range(self.k):
+        for i in range(g * self.n, (g + 1) * self.n):
             e, rate, cur = m[i].gap_z_m - s.gap_z0_m, m[i].gap_z_rate_m_per_s, m[i].current_a
             if all(x == x and abs(x) != float("inf") for x in (e, rate, cur)):
                 flux = cur / max(m[i].gap_z_m, MIN_GAP_M) - s.gamma_z0
             else:
                 e, rate, flux = 0.0, 0.0, 0.0
             lowest, highest = min(lowest, e), max(highest, e)
-            pitch_e += self.w[i] * e
-            integral = self.s_h + self.c[i] * self.s_p
+            pitch_e += self.gw[i] * e
+            integral = self.s_h[g] + self.gc[i] * self.s_p[g]
             u = s.voltage0_v - (s.k_gap_v_per_m * e + s.k_gap_rate_v_s_per_m * rate
                                 + s.k_flux_v_m_per_a * flux + s.k_integral_v_per_m_s * integral)
             v = min(max(u, -lim), lim)
             cmd.voltage_v[i] = v
             saturated = saturated or abs(v) >= lim
         if not saturated:
-            self.s_h += s.period_s * 0.5 * (lowest + highest)
-            self.s_p += s.period_s * pitch_e
+            self.s_h[g] += s.period_s * 0.5 * (lowest + highest)
+            self.s_p[g] += s.period_s * pitch_e
 
     def update(self, x, cmd):
         s, m = self.s, x.magnet

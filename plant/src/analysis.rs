@@ -9,8 +9,11 @@
 //!   ([`maglev_controller::ems`]), integrating the gap error.
 
 use crate::model::Model;
+use crate::modules::ModuleParams;
 use maglev_controller::design::ems_gains;
+use maglev_controller::ems::MagnetPlant;
 use maglev_controller::sampled::{self, Feedback, Plant};
+use maglev_shared::messages::ControllerSetup;
 use maglev_shared::params::{ModelKind, GRAVITY_M_PER_S2};
 use nalgebra::{Complex, DMatrix, DVector};
 
@@ -19,6 +22,13 @@ use nalgebra::{Complex, DMatrix, DVector};
 pub enum Mode {
     Heave,
     Pitch,
+    /// The module car (docs/MODEL.md §10.4): a module's heave under a body that does not move
+    /// (the modules' heave patterns the body does not see), its pitch (free: the spring sits at
+    /// its centre), and the modules' heave with the body's bounce and with its pitch.
+    ModuleHeave,
+    ModulePitch,
+    Bounce,
+    BodyPitch,
 }
 
 impl Mode {
@@ -26,6 +36,10 @@ impl Mode {
         match self {
             Self::Heave => "heave",
             Self::Pitch => "pitch",
+            Self::ModuleHeave => "module_heave",
+            Self::ModulePitch => "module_pitch",
+            Self::Bounce => "bounce",
+            Self::BodyPitch => "body_pitch",
         }
     }
 }
@@ -232,11 +246,15 @@ pub fn pitch_ratio(model: &Model) -> f64 {
     maglev_controller::pitch_ratio(&model.vehicle)
 }
 
-/// The heave and the pitch loop of a controlled model (none for other vehicles).
+/// The heave and the pitch loop of a controlled model (none for other vehicles); for the
+/// module car its four loops ([`Mode::ModuleHeave`] …).
 pub fn levitation_loops(model: &Model) -> Vec<LevitationLoop> {
     let Some(setup) = model.controller_setup() else {
         return Vec::new();
     };
+    if let Some(p) = &model.modules {
+        return module_loops(model, p, &setup);
+    }
     let v = &model.vehicle;
     let rho = pitch_ratio(model);
     let heave_mass = v.total_mass_kg() / v.magnets as f64;
@@ -280,6 +298,86 @@ pub fn levitation_loops(model: &Model) -> Vec<LevitationLoop> {
             },
         })
         .collect()
+}
+
+/// The module car's loops, per magnet (docs/MODEL.md §10.4). A pattern of module heaves is a
+/// magnet of mass m_mod/n on its share k/n, c/n of an air spring to what the pattern moves of
+/// the body: nothing (patterns the body does not see), its bounce (mass m_b/K per magnet) or its
+/// pitch (I_b/(n ΣD²) per magnet); a module's pitch is the magnet with m_mod/(n ρ_m).
+fn module_loops(model: &Model, p: &ModuleParams, setup: &ControllerSetup) -> Vec<LevitationLoop> {
+    let n = p.per_module as f64;
+    let magnet = model.magnet_plant(p.magnet_mass_kg());
+    let (k, c) = (
+        p.spring.vertical_n_per_m / n,
+        p.spring.vertical_n_s_per_m / n,
+    );
+    let offsets: Vec<f64> = (0..p.per_module)
+        .map(|j| model.vehicle.magnet_offset_m(j))
+        .collect();
+    let rho = p.module_pitch_ratio(&offsets);
+    let gains = ems_gains(setup).feedback();
+    let body_bounce = p.body_mass_kg / model.vehicle.magnets as f64;
+    let body_pitch = p.body_inertia_kgm2 / (n * p.sum_centre_sq_m2());
+    [
+        (Mode::ModuleHeave, suspended(&magnet, k, c, None)),
+        (
+            Mode::ModulePitch,
+            magnet.with_mass(magnet.mass_kg / rho).linear(),
+        ),
+        (Mode::Bounce, suspended(&magnet, k, c, Some(body_bounce))),
+        (Mode::BodyPitch, suspended(&magnet, k, c, Some(body_pitch))),
+    ]
+    .into_iter()
+    .map(|(mode, plant)| {
+        let extra = plant.a.nrows() - 3;
+        let mut f = gains.clone();
+        f.kx = f.kx.push_zeros(extra);
+        f.c = f.c.push_zeros(extra);
+        LevitationLoop {
+            mode,
+            plant,
+            gains: Gains::Fixed(f),
+            neutral: false,
+        }
+    })
+    .collect()
+}
+
+trait PushZeros {
+    fn push_zeros(self, n: usize) -> Self;
+}
+
+impl PushZeros for DVector<f64> {
+    fn push_zeros(self, n: usize) -> Self {
+        let len = self.len();
+        self.resize_vertically(len + n, 0.0)
+    }
+}
+
+/// One magnet (states δh, δḣ, δγ) on a spring `k` and damper `c` to a body of `body` kg (two more
+/// states: its displacement up and velocity), or to one held still (`None`).
+fn suspended(m: &MagnetPlant, k: f64, c: f64, body: Option<f64>) -> Plant {
+    let base = m.linear();
+    let n = if body.is_some() { 5 } else { 3 };
+    let mut a = DMatrix::<f64>::zeros(n, n);
+    a.view_mut((0, 0), (3, 3)).copy_from(&base.a);
+    // The magnet rises as its gap closes (δz = −δh); the spring pulls it toward the body:
+    // m δḧ = −(F_γ δγ + F_h δh) − k (δh + z_b) − c (δḣ + ż_b).
+    a[(1, 0)] -= k / m.mass_kg;
+    a[(1, 1)] -= c / m.mass_kg;
+    if let Some(mb) = body {
+        a[(1, 3)] = -k / m.mass_kg;
+        a[(1, 4)] = -c / m.mass_kg;
+        a[(3, 4)] = 1.0;
+        // m_b z̈_b = −k (δh + z_b) − c (δḣ + ż_b).
+        a[(4, 0)] = -k / mb;
+        a[(4, 1)] = -c / mb;
+        a[(4, 3)] = -k / mb;
+        a[(4, 4)] = -c / mb;
+    }
+    let mut b = DVector::<f64>::zeros(n);
+    b[2] = base.b[2];
+    Plant { a, b }
 }
 
 #[cfg(test)]

@@ -23,6 +23,7 @@ pub mod excitation;
 pub mod guideway;
 pub mod magnet;
 pub mod model;
+pub mod modules;
 pub mod newmark;
 pub mod observe;
 pub mod simulation;

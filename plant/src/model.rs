@@ -7,12 +7,13 @@ use crate::excitation::ground_motion::{GroundMotion, GroundMotionError};
 use crate::excitation::irregularity::{self, Irregularity, IrregularityError, IrregularityParams};
 use crate::excitation::record::{self, Record};
 use crate::magnet::MagnetModel;
+use crate::modules::ModuleParams;
 use maglev_controller::design::{self, Levitation, SetupError};
 use maglev_controller::ems::WEIGHTS;
 use maglev_controller::{ControlLaw, LawError};
 use maglev_shared::messages::ControllerSetup;
 use maglev_shared::params::{
-    ControlParams, GuidewayParams, ModelKind, ParamError, VehicleParams, VehiclePreset,
+    CarKind, ControlParams, GuidewayParams, ModelKind, ParamError, VehicleParams, VehiclePreset,
 };
 use maglev_shared::scenario::{Scenario, ScenarioError, VehicleKind, EMBEDDED_RECORD};
 
@@ -31,6 +32,8 @@ pub struct Model {
     pub alignment: Irregularity,
     /// The controller's gain sheet, for a controlled vehicle.
     pub setup: Option<ControllerSetup>,
+    /// The module car's parameters (`car = "modules"`); `None` for the rigid car.
+    pub modules: Option<ModuleParams>,
     pub speed_m_per_s: f64,
     pub dt_s: f64,
     pub duration_s: f64,
@@ -152,12 +155,14 @@ impl Model {
         } else {
             Irregularity::none()
         };
+        let modules =
+            (scenario.car == CarKind::Modules).then(|| ModuleParams::of(scenario, &vehicle));
         let setup = match scenario.vehicle {
             VehicleKind::Mg1 | VehicleKind::Mg2 => Some(design::setup(
-                &vehicle,
+                &designed_for(&vehicle, modules.as_ref()),
                 &control,
                 scenario.dt_s,
-                &levitation(scenario, &vehicle),
+                &levitation(scenario, &vehicle, modules.as_ref()),
             )?),
             VehicleKind::MovingForce | VehicleKind::None => None,
         };
@@ -170,6 +175,7 @@ impl Model {
             irregularity,
             alignment,
             setup,
+            modules,
             speed_m_per_s: speed,
             dt_s: scenario.dt_s,
             duration_s,
@@ -205,20 +211,55 @@ impl Model {
     }
 }
 
-/// How the scenario's car levitates: the design the plant computes the gains from.
-fn levitation(scenario: &Scenario, vehicle: &VehicleParams) -> Levitation {
+/// How the scenario's car levitates: the design the plant computes the gains from. On the
+/// module car each magnet's loop is designed for its module: the module's mass per magnet, with
+/// its share of the air spring's stiffness to a body that, at the loop's frequencies, barely
+/// moves (docs/MODEL.md §10.3).
+fn levitation(
+    scenario: &Scenario,
+    vehicle: &VehicleParams,
+    modules: Option<&ModuleParams>,
+) -> Levitation {
     match scenario.model {
         ModelKind::Paper => Levitation::PaperPi,
         ModelKind::Ems => Levitation::Ems {
-            magnet: magnet_plant(
-                scenario,
-                vehicle,
-                vehicle.total_mass_kg() / vehicle.magnets as f64,
-            ),
+            magnet: match modules {
+                None => magnet_plant(
+                    scenario,
+                    vehicle,
+                    vehicle.total_mass_kg() / vehicle.magnets as f64,
+                ),
+                Some(p) => module_magnet_plant(scenario, vehicle, p),
+            },
             weights: scenario.ems_weights.unwrap_or(WEIGHTS),
             design_period_s: scenario.design_period_s.unwrap_or(scenario.dt_s),
+            groups: modules.map_or(1, |p| p.count as u32),
         },
     }
+}
+
+/// The vehicle the lateral and yaw laws are designed for: the module car's yaw inertia is its
+/// body's and its modules' (the paper's I_T is the rigid car's).
+fn designed_for(vehicle: &VehicleParams, modules: Option<&ModuleParams>) -> VehicleParams {
+    match modules {
+        None => *vehicle,
+        Some(p) => VehicleParams {
+            inertia_kgm2: p.yaw_inertia_kgm2(),
+            ..*vehicle
+        },
+    }
+}
+
+/// One magnet of a module at its operating point: the module's mass per magnet, the air
+/// spring's stiffness per magnet added to the gap stiffness (the body held).
+pub fn module_magnet_plant(
+    scenario: &Scenario,
+    v: &VehicleParams,
+    p: &ModuleParams,
+) -> maglev_controller::ems::MagnetPlant {
+    let mut plant = magnet_plant(scenario, v, p.magnet_mass_kg());
+    plant.force_per_gap += p.spring.vertical_n_per_m / p.per_module as f64;
+    plant
 }
 
 fn magnet_plant(

@@ -21,6 +21,7 @@ use crate::car::{CarLoads, CarState, LATERAL, PITCH, VERTICAL, YAW};
 use crate::guideway::{Direction, Guideway, RailMotion, Stations};
 use crate::magnet::{MagnetForce, MagnetModel};
 use crate::model::Model;
+use crate::modules::{self, ModuleCar};
 use crate::newmark::Newmark;
 use crate::timing::{Drive, MAX_SWITCHES};
 use maglev_shared::messages::{CarSample, Command, MagnetSample, StateSample};
@@ -95,6 +96,10 @@ pub struct Simulation {
     weight_n: f64,
     /// The scenario's payload, until it is added.
     payload_due: Option<(f64, f64)>,
+    /// The module car's modules and body (`car = "modules"`); `car` then mirrors its body.
+    modules: Option<ModuleCar>,
+    /// Scratch: per magnet its (lateral, vertical) displacement and rate in the trial state.
+    motion: Vec<[f64; 4]>,
 }
 
 impl Simulation {
@@ -127,6 +132,11 @@ impl Simulation {
             ..MagnetState::default()
         };
         let m0 = v.total_mass_kg();
+        let modules = model
+            .modules
+            .clone()
+            .filter(|_| k > 0)
+            .map(|p| ModuleCar::new(p, nm, &offsets, v.weight_n()));
         let mut sim = Self {
             nm,
             guideway,
@@ -154,6 +164,8 @@ impl Simulation {
             weight_n: v.weight_n(),
             payload_due: (model.scenario.payload_kg != 0.0)
                 .then_some((model.scenario.payload_at_s, model.scenario.payload_kg)),
+            modules,
+            motion: vec![[0.0; 4]; k],
             model,
         };
         sim.place(0.0);
@@ -354,6 +366,9 @@ impl Simulation {
     /// the next step.
     pub fn displace_car(&mut self, dof: usize, by: f64) {
         self.car.u[dof] += by;
+        if let Some(m) = &mut self.modules {
+            m.displace_body(dof, by);
+        }
     }
 
     /// Adds a payload of `kg` at the car's midpoint (heave only: its weight and mass; the pitch
@@ -361,6 +376,14 @@ impl Simulation {
     pub fn add_payload(&mut self, kg: f64) {
         self.mass[VERTICAL] += kg;
         self.weight_n += kg * maglev_shared::params::GRAVITY_M_PER_S2;
+        if let Some(m) = &mut self.modules {
+            m.add_payload(kg);
+        }
+    }
+
+    /// The module car's modules and body, if the car is on modules.
+    pub fn module_car(&self) -> Option<&ModuleCar> {
+        self.modules.as_ref()
     }
 
     /// The magnet model this simulation flies on.
@@ -411,31 +434,69 @@ impl Simulation {
             ..StepReport::default()
         };
         let mut car_new = self.car;
+        if let Some(mc) = &mut self.modules {
+            mc.begin_step();
+        }
         let (mut relaxation, mut last_unbalance_sq) = (CONTACT_RELAXATION, f64::INFINITY);
         for iteration in 1..=MAX_ITERATIONS {
             // Corrector: car and loaded spans under the guessed forces.
-            let mut loads: CarLoads = [
-                self.lateral_force_n,
-                self.yaw_moment_nm,
-                -self.weight_n,
-                0.0,
-            ];
-            for (i, f) in force[..k].iter().enumerate() {
-                let d = self.offsets[i];
-                loads[LATERAL] += f.y_n;
-                loads[YAW] += d * f.y_n;
-                loads[VERTICAL] += f.z_n;
-                loads[PITCH] += d * f.z_n;
-                self.rail_force_z[i] = -f.z_n;
-                self.rail_force_y[i] = match &self.control_shares {
-                    Some(shares) => {
-                        let (g, m) = shares[i];
-                        -f.y_n - (g * self.lateral_force_n + m * self.yaw_moment_nm)
+            match &mut self.modules {
+                None => {
+                    let mut loads: CarLoads = [
+                        self.lateral_force_n,
+                        self.yaw_moment_nm,
+                        -self.weight_n,
+                        0.0,
+                    ];
+                    for (i, f) in force[..k].iter().enumerate() {
+                        let d = self.offsets[i];
+                        loads[LATERAL] += f.y_n;
+                        loads[YAW] += d * f.y_n;
+                        loads[VERTICAL] += f.z_n;
+                        loads[PITCH] += d * f.z_n;
+                        self.rail_force_z[i] = -f.z_n;
+                        self.rail_force_y[i] = match &self.control_shares {
+                            Some(shares) => {
+                                let (g, m) = shares[i];
+                                -f.y_n - (g * self.lateral_force_n + m * self.yaw_moment_nm)
+                            }
+                            None => -f.y_n,
+                        };
                     }
-                    None => -f.y_n,
-                };
+                    car_new = self.car.advanced(&self.nm, &self.mass, &loads);
+                    for (m, &d) in self.motion.iter_mut().zip(&self.offsets) {
+                        let (lat, vert) = car_new.point_disp(d);
+                        let (lat_v, vert_v) = car_new.point_vel(d);
+                        *m = [lat, vert, lat_v, vert_v];
+                    }
+                }
+                Some(mc) => {
+                    // The magnets' forces on their modules, the lateral control force and yaw
+                    // moment shared out to the modules (the magnets produce them), the girders
+                    // under each magnet the reaction of both.
+                    let shares = self
+                        .control_shares
+                        .as_deref()
+                        .expect("the module car flies the EMS");
+                    let mut z = [0.0; maglev_shared::params::MAX_MAGNETS];
+                    let mut y = [0.0; maglev_shared::params::MAX_MAGNETS];
+                    let mut control = [0.0; maglev_shared::params::MAX_MAGNETS];
+                    let (g, mz) = (self.lateral_force_n, self.yaw_moment_nm);
+                    for (i, f) in force[..k].iter().enumerate() {
+                        let (sg, sm) = shares[i];
+                        z[i] = f.z_n;
+                        y[i] = f.y_n;
+                        self.rail_force_z[i] = -f.z_n;
+                        self.rail_force_y[i] = -f.y_n - (sg * g + sm * mz);
+                    }
+                    modules::module_controls(shares, mc.params().per_module, g, mz, &mut control);
+                    mc.advance(&z[..k], &y[..k], &control);
+                    for (i, m) in self.motion.iter_mut().enumerate() {
+                        let q = mc.magnet(i);
+                        *m = [q.disp.0, q.disp.1, q.rate.0, q.rate.1];
+                    }
+                }
             }
-            car_new = self.car.advanced(&self.nm, &self.mass, &loads);
             self.guideway
                 .apply_forces(Direction::Vertical, &self.stations, &self.rail_force_z);
             self.guideway
@@ -448,9 +509,7 @@ impl Simulation {
             let mut unbalance_sq = 0.0;
             #[allow(clippy::needless_range_loop)] // i indexes five parallel arrays
             for i in 0..k {
-                let d = self.offsets[i];
-                let (lat, vert) = car_new.point_disp(d);
-                let (lat_v, vert_v) = car_new.point_vel(d);
+                let [lat, vert, lat_v, vert_v] = self.motion[i];
                 let (rz, ry) = (self.rail_z[i], self.rail_y[i]);
                 let (r, r_rate) = self.irregularity[i];
                 let (a, a_rate) = self.alignment[i];
@@ -501,7 +560,13 @@ impl Simulation {
                 break;
             }
         }
-        self.car = car_new;
+        self.car = match &mut self.modules {
+            None => car_new,
+            Some(mc) => {
+                mc.commit();
+                mc.body()
+            }
+        };
         self.magnets.copy_from_slice(&self.trial);
         report
     }

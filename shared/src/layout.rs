@@ -255,6 +255,8 @@ messages! {
         yaw_rate_gain: "yaw gain on θ̇",
         gap_y0_m: "nominal lateral offset h_y0 (m): the fit works on h_y − h_y0",
         offset_m: "magnet offsets d_k from the car's midpoint (m, forward positive)",
+        groups: "rigid frames the magnets ride on: K/groups contiguous magnets each, front to back; the EMS integrals are per group (1: the rigid car)",
+        _reserved_groups: "0",
     },
     FaultDirective {
         id: "the fault's index in the schedule",

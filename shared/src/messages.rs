@@ -166,6 +166,11 @@ pub struct ControllerSetup {
     pub gap_y0_m: f64,
     /// Magnet offsets d_k from the car's midpoint (m, forward positive).
     pub offset_m: [f64; MAX_MAGNETS],
+    /// The rigid frames the magnets are mounted on: the K magnets in this many contiguous groups
+    /// of K/groups, front to back, each group's EMS integrals over its own frame's heave and
+    /// pitch. 1: one rigid car (`--car rigid`); the levitation modules (`--car modules`).
+    pub groups: u32,
+    pub _reserved_groups: u32,
 }
 
 impl Default for ControllerSetup {
@@ -194,6 +199,8 @@ impl Default for ControllerSetup {
             yaw_rate_gain: 0.0,
             gap_y0_m: 0.0,
             offset_m: [0.0; MAX_MAGNETS],
+            groups: 1,
+            _reserved_groups: 0,
         }
     }
 }

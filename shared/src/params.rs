@@ -51,6 +51,50 @@ impl std::str::FromStr for ModelKind {
     }
 }
 
+/// How the car carries its magnets (`--car`, scenario key `car`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CarKind {
+    /// The paper's rigid 4-DOF car with its K magnets bolted to it (docs/MODEL.md §2.4).
+    #[default]
+    Rigid,
+    /// HSST-type levitation modules, each a rigid frame with its own heave, pitch and lateral
+    /// motion carrying a group of magnets, under a body on one air spring per module
+    /// (docs/MODEL.md §10).
+    Modules,
+}
+
+impl CarKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Rigid => "rigid",
+            Self::Modules => "modules",
+        }
+    }
+}
+
+impl std::str::FromStr for CarKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "rigid" => Ok(Self::Rigid),
+            "modules" => Ok(Self::Modules),
+            other => Err(format!("unknown car '{other}': expected rigid or modules")),
+        }
+    }
+}
+
+/// The air springs of the module car, per spring (one per module): the secondary suspension
+/// between each module and the body. Absent: the preset's (docs/MODEL.md §10.2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AirSpring {
+    pub vertical_n_per_m: f64,
+    pub vertical_n_s_per_m: f64,
+    pub lateral_n_per_m: f64,
+    pub lateral_n_s_per_m: f64,
+}
+
 /// Bryson weights of the EMS design: the largest excursion of each state and of the voltage that
 /// the designer accepts (state weight 1/x², voltage weight 1/u²). docs/MODEL.md §7.3.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

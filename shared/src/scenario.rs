@@ -1,7 +1,9 @@
 //! A run's settings: what `--scenario FILE.toml` holds and what every run writes back to
 //! `DIR/scenario.toml`, so that any run can be repeated exactly.
 
-use crate::params::{EmsWeights, GainSet, LateralReference, ModelKind, MAX_MAGNETS};
+use crate::params::{
+    AirSpring, CarKind, EmsWeights, GainSet, LateralReference, ModelKind, MAX_MAGNETS,
+};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -166,6 +168,10 @@ fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 
+fn is_rigid(c: &CarKind) -> bool {
+    *c == CarKind::Rigid
+}
+
 /// Name of the ground-motion record shipped inside the plant.
 pub const EMBEDDED_RECORD: &str = "embedded:CHICHI_CHY101-N";
 
@@ -176,6 +182,14 @@ pub struct Scenario {
     /// The paper's model as printed, or a physical EMS (docs/MODEL.md).
     pub model: ModelKind,
     pub vehicle: VehicleKind,
+    /// How the car carries its magnets: rigidly (the paper) or on levitation modules under a
+    /// body on air springs (docs/MODEL.md §10). Not written when rigid, so that a rigid run's
+    /// scenario.toml is what it always was.
+    #[serde(skip_serializing_if = "is_rigid")]
+    pub car: CarKind,
+    /// The module car's air springs; absent: the preset's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub air_spring: Option<AirSpring>,
     /// Number of magnets K; absent means the preset's (6 for MG-1, 16 for MG-2, 1 otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub magnets: Option<usize>,
@@ -244,6 +258,8 @@ impl Default for Scenario {
         Self {
             model: ModelKind::Paper,
             vehicle: VehicleKind::Mg2,
+            car: CarKind::Rigid,
+            air_spring: None,
             magnets: None,
             speed_kmh: 100.0,
             spans: 80,
@@ -306,12 +322,23 @@ impl Scenario {
         })
     }
 
+    /// Magnets per levitation module of the module car (docs/MODEL.md §10.1): MG-2's 16 in
+    /// modules of 4 (four modules, as the four bogies of Korea's UTM), MG-1's 6 in modules of 2
+    /// (three, one magnet at each end of an HSST-type module).
+    pub fn magnets_per_module(&self) -> usize {
+        match self.vehicle {
+            VehicleKind::Mg1 => 2,
+            _ => 4,
+        }
+    }
+
     /// Checks everything that can be checked without reading files.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         let k = self.magnet_count();
         if k == 0 || k > MAX_MAGNETS {
             return Err(ScenarioError::Magnets(k));
         }
+        self.validate_car(k)?;
         if !(self.speed_kmh.is_finite() && self.speed_kmh > 0.0) {
             return Err(ScenarioError::NotPositive("speed_kmh", self.speed_kmh));
         }
@@ -400,8 +427,61 @@ impl Scenario {
     }
 }
 
+impl Scenario {
+    /// The module car's own limits: a magnet-borne vehicle, the EMS model, K a multiple of the
+    /// module size with at least two modules (one air spring gives the body no pitch stiffness),
+    /// air springs with positive finite stiffness and damping (none undamped or unstable).
+    fn validate_car(&self, k: usize) -> Result<(), ScenarioError> {
+        if self.car == CarKind::Rigid {
+            if self.air_spring.is_some() {
+                return Err(ScenarioError::Car(
+                    "air_spring is set but car = \"rigid\": the air springs belong to the module car (car = \"modules\")".into(),
+                ));
+            }
+            return Ok(());
+        }
+        if !matches!(self.vehicle, VehicleKind::Mg1 | VehicleKind::Mg2) {
+            return Err(ScenarioError::Car(format!(
+                "car = \"modules\" needs a magnet-borne vehicle (mg1 or mg2), not {}",
+                self.vehicle.name()
+            )));
+        }
+        if self.model == ModelKind::Paper {
+            return Err(ScenarioError::Car(
+                "car = \"modules\" needs model = \"ems\": the paper's PI on γ regulates each magnet's flux, not its gap (its gap is neutral, docs/MODEL.md §3.5), so a module under it drifts to its stops; use --model ems".into(),
+            ));
+        }
+        let n = self.magnets_per_module();
+        if k % n != 0 || k / n < 2 {
+            return Err(ScenarioError::Car(format!(
+                "K = {k} magnets do not divide into the {}'s levitation modules of {n} magnets with at least two modules: K must be a multiple of {n} from {} to {}",
+                self.vehicle.name(),
+                2 * n,
+                MAX_MAGNETS / n * n
+            )));
+        }
+        if let Some(a) = &self.air_spring {
+            for (name, value) in [
+                ("air_spring.vertical_n_per_m", a.vertical_n_per_m),
+                ("air_spring.vertical_n_s_per_m", a.vertical_n_s_per_m),
+                ("air_spring.lateral_n_per_m", a.lateral_n_per_m),
+                ("air_spring.lateral_n_s_per_m", a.lateral_n_s_per_m),
+            ] {
+                if !(value.is_finite() && value > 0.0) {
+                    return Err(ScenarioError::Car(format!(
+                        "{name} = {value} must be a positive finite number: a spring without stiffness or damping leaves a body mode unstable or undamped"
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ScenarioError {
+    #[error("{0}")]
+    Car(String),
     #[error("unknown vehicle '{0}': expected one of mg1, mg2, moving-force, none")]
     UnknownVehicle(String),
     #[error("invalid wave speed '{0}': expected a speed in m/s greater than 0, or 'uniform'")]
