@@ -121,6 +121,17 @@ pub const WEIGHTS: Weights = Weights {
     voltage_v: 50.0,
 };
 
+/// The weights of the module car's magnets (docs/MODEL.md §10.3): those of [`WEIGHTS`] but a
+/// five times smaller integral excursion, 0.02 mm·s. A module is light (its own mass per
+/// magnet, a quarter to a fifth of the rigid car's share) and its loops are alike, so the
+/// design keeps a delay margin several times the rigid car's with the tighter integral that
+/// holds the gap while the body, resonant near the spans' passing frequency at 70–90 km/h,
+/// works its air springs against the modules.
+pub const MODULE_WEIGHTS: Weights = Weights {
+    integral_m_s: 2e-5,
+    ..WEIGHTS
+};
+
 /// The gains of the law, in the order of the state (δh, δḣ, δγ, x_I).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct EmsGains {

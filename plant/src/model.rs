@@ -9,7 +9,7 @@ use crate::excitation::record::{self, Record};
 use crate::magnet::MagnetModel;
 use crate::modules::ModuleParams;
 use maglev_controller::design::{self, Levitation, SetupError};
-use maglev_controller::ems::WEIGHTS;
+use maglev_controller::ems::{MODULE_WEIGHTS, WEIGHTS};
 use maglev_controller::{ControlLaw, LawError};
 use maglev_shared::messages::ControllerSetup;
 use maglev_shared::params::{
@@ -231,7 +231,10 @@ fn levitation(
                 ),
                 Some(p) => module_magnet_plant(scenario, vehicle, p),
             },
-            weights: scenario.ems_weights.unwrap_or(WEIGHTS),
+            weights: scenario.ems_weights.unwrap_or(match modules {
+                None => WEIGHTS,
+                Some(_) => MODULE_WEIGHTS,
+            }),
             design_period_s: scenario.design_period_s.unwrap_or(scenario.dt_s),
             groups: modules.map_or(1, |p| p.count as u32),
         },

@@ -3,7 +3,7 @@
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
-use maglev_shared::params::{GainSet, LateralReference, ModelKind};
+use maglev_shared::params::{CarKind, GainSet, LateralReference, ModelKind};
 use maglev_shared::scenario::{CommandTiming, Scenario, VehicleKind, WaveSpeed};
 use std::path::PathBuf;
 
@@ -71,6 +71,11 @@ pub struct ScenarioArgs {
     /// Vehicle model: mg1, mg2 (full interaction), moving-force (K constant forces p0/K), none.
     #[arg(long, value_parser = parse_vehicle)]
     pub vehicle: Option<VehicleKind>,
+    /// How the car carries its magnets: rigid (the paper's 4-DOF car) or modules (HSST-type
+    /// levitation modules under a body on air springs, with --model ems; docs/MODEL.md §10).
+    /// [default: rigid]
+    #[arg(long, value_parser = parse_car)]
+    pub car: Option<CarKind>,
     /// Number of magnets K (1..=32); default: the preset's (6 for mg1, 16 for mg2, 1 otherwise).
     #[arg(long, value_name = "K")]
     pub magnets: Option<usize>,
@@ -176,6 +181,10 @@ fn parse_model(s: &str) -> Result<ModelKind, String> {
     s.parse()
 }
 
+fn parse_car(s: &str) -> Result<CarKind, String> {
+    s.parse()
+}
+
 fn parse_wave_speed(s: &str) -> Result<WaveSpeed, String> {
     s.parse()
         .map_err(|e: maglev_shared::scenario::ScenarioError| e.to_string())
@@ -215,6 +224,7 @@ impl ScenarioArgs {
         }
         set!(model, self.model);
         set!(vehicle, self.vehicle);
+        set!(car, self.car);
         if self.magnets.is_some() {
             s.magnets = self.magnets;
         }
@@ -473,6 +483,10 @@ pub struct StudiesArgs {
     /// The model(s) studied: paper, ems, or both (claims judged per model).
     #[arg(long, value_enum, default_value_t = ModelsArg::Paper)]
     pub model: ModelsArg,
+    /// The car of the EMS studies: rigid or modules (docs/MODEL.md §10; the paper's model flies
+    /// only the rigid car). [default: rigid]
+    #[arg(long, value_parser = parse_car, default_value = "rigid")]
+    pub car: CarKind,
     /// Run only the I-th of N deterministic slices of the task list (0 ≤ I < N), writing its
     /// results to DIR/shard-I-of-N.json; `maglev-plant merge` joins the slices.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
@@ -565,6 +579,9 @@ pub struct ParamsArgs {
     /// mg1 or mg2.
     #[arg(long, value_parser = parse_vehicle, default_value = "mg2")]
     pub vehicle: VehicleKind,
+    /// rigid or modules (with --model ems): the module car adds its body's and modules' modes.
+    #[arg(long, value_parser = parse_car, default_value = "rigid")]
+    pub car: CarKind,
     /// Number of magnets K.
     #[arg(long)]
     pub magnets: Option<usize>,

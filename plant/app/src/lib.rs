@@ -19,6 +19,7 @@ pub mod commands;
 pub mod ending;
 pub mod inputs;
 pub mod margins;
+pub mod module_params;
 pub mod output;
 pub mod parallel;
 pub mod plot;

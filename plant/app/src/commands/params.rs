@@ -112,6 +112,9 @@ pub struct DerivedParams {
     /// voltage held (1/s).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub open_loop_poles: Option<OpenLoopPoles>,
+    /// `--car modules`: the modules, the body's modes, each loop's mode (docs/MODEL.md §10).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub modules: Option<crate::module_params::ModulesReport>,
     pub units: BTreeMap<&'static str, &'static str>,
 }
 
@@ -253,6 +256,10 @@ impl DerivedParams {
             pitch_loop_poles: paper.then(|| cubic(rho)),
             sampled_heave_max_abs_z: paper.then(|| loops[0].max_abs(m.dt_s, 0.0)),
             sampled_pitch_max_abs_z: paper.then(|| loops[1].max_abs(m.dt_s, 0.0)),
+            modules: m
+                .modules
+                .as_ref()
+                .map(|p| crate::module_params::ModulesReport::of(&m, p, &loops)),
             open_loop_poles: (!paper).then(|| {
                 m.magnet_plant(v.total_mass_kg() / v.magnets as f64)
                     .open_loop_poles()
@@ -281,6 +288,7 @@ pub fn run(args: ParamsArgs) -> Result<()> {
     let scenario = Scenario {
         model: args.model.unwrap_or_default(),
         vehicle: args.vehicle,
+        car: args.car,
         magnets: args.magnets,
         gamma0_hm: args.gamma0,
         gains: args.gains.unwrap_or(GainSet::Paper),
