@@ -10,7 +10,6 @@
 use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
 use maglev_plant::observe::Observer;
-use maglev_plant::observe::TimeRow;
 use maglev_plant_app::output::timeseries::CsvRows;
 use maglev_plant_app::rig::spool::Spool;
 use maglev_shared::params::ModelKind;
@@ -98,9 +97,9 @@ impl Runner {
         };
         let lp = ClosedLoop::new(Model::build(&scenario)?)?;
         let observer = Observer::new(lp.sim(), Some(1));
-        let spans = observer.record_spans();
-        let csv = CsvRows::new(std::io::sink(), spans)?;
-        let rows = Spool::new(csv, TimeRow::word_count(spans.len()))?;
+        let layout = observer.layout();
+        let csv = CsvRows::of(std::io::sink(), &layout)?;
+        let rows = Spool::new(csv, layout.words())?;
         Ok(Self {
             case,
             lp,

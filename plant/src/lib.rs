@@ -26,5 +26,6 @@ pub mod model;
 pub mod modules;
 pub mod newmark;
 pub mod observe;
+pub mod ride;
 pub mod simulation;
 pub mod timing;

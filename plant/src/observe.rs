@@ -5,7 +5,7 @@
 use crate::car::{LATERAL, PITCH, VERTICAL, YAW};
 use crate::guideway::Midspan;
 use crate::simulation::{Simulation, StepReport};
-use maglev_shared::report::{SolverSummary, SpanSummary, Summary, VehicleSummary};
+use maglev_shared::report::{ModuleSummary, SolverSummary, SpanSummary, Summary, VehicleSummary};
 use maglev_shared::scenario::VehicleKind;
 
 /// The instantaneous car quantities behind a row and the maxima.
@@ -56,6 +56,77 @@ impl CarReading {
     }
 }
 
+/// One levitation module of the module car now: its motion and its magnets' gap extremes.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ModuleReading {
+    pub z_m: f64,
+    pub pitch_rad: f64,
+    pub y_m: f64,
+    /// Largest |vertical acceleration| of its magnets' points, and its lateral acceleration.
+    pub a_z_m_s2: f64,
+    pub a_y_m_s2: f64,
+    pub gap_z_min: f64,
+    pub gap_z_max: f64,
+}
+
+impl ModuleReading {
+    /// Every module of the simulation's module car (none for the rigid car), into `out`.
+    pub fn all(sim: &Simulation, out: &mut [ModuleReading]) {
+        let Some(mc) = sim.module_car() else {
+            return;
+        };
+        let n = mc.params().per_module;
+        for (m, r) in out.iter_mut().enumerate() {
+            let motion = mc.module(m);
+            *r = ModuleReading {
+                z_m: motion.z_m,
+                pitch_rad: motion.pitch_rad,
+                y_m: motion.y_m,
+                a_z_m_s2: 0.0,
+                a_y_m_s2: motion.a_y_m_s2,
+                gap_z_min: f64::INFINITY,
+                gap_z_max: f64::NEG_INFINITY,
+            };
+            for k in m * n..(m + 1) * n {
+                let gap = sim.magnets()[k].gap_z_m;
+                r.gap_z_min = r.gap_z_min.min(gap);
+                r.gap_z_max = r.gap_z_max.max(gap);
+                r.a_z_m_s2 = r.a_z_m_s2.max(mc.magnet_now(k).acc.1.abs());
+            }
+        }
+    }
+
+    /// Its words in a row, in the order of the columns (docs/OUTPUTS.md).
+    fn words(&self) -> [f64; MODULE_WORDS] {
+        [
+            self.z_m,
+            self.pitch_rad,
+            self.y_m,
+            self.a_z_m_s2,
+            self.a_y_m_s2,
+            self.gap_z_min,
+            self.gap_z_max,
+        ]
+    }
+}
+
+/// Words of a module in a row.
+pub const MODULE_WORDS: usize = 7;
+
+/// What a run's rows carry beyond the car: its recorded spans and its modules.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RowLayout {
+    pub record_spans: Vec<usize>,
+    pub modules: usize,
+}
+
+impl RowLayout {
+    /// The words of one row ([`TimeRow::to_words`]).
+    pub fn words(&self) -> usize {
+        TimeRow::word_count(self.record_spans.len()) + MODULE_WORDS * self.modules
+    }
+}
+
 /// One row of the time history: the car, its magnets' extremes, the solver, and the midspans of
 /// the recorded spans (in the scenario's `record_spans` order). Columns in docs/OUTPUTS.md.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -74,10 +145,13 @@ pub struct TimeRow {
     /// Lateral ground displacement at the first support (m).
     pub ug_support1_m: f64,
     pub spans: Vec<Midspan>,
+    /// The module car's modules, front first (after the spans; none for the rigid car).
+    pub modules: Vec<ModuleReading>,
 }
 
 impl TimeRow {
-    /// The words of a row's raw form ([`TimeRow::to_words`]) with `spans` recorded spans.
+    /// The words of a row's raw form ([`TimeRow::to_words`]) with `spans` recorded spans (and
+    /// no modules: [`RowLayout::words`] counts them).
     pub const fn word_count(spans: usize) -> usize {
         CAR_WORDS + 5 * spans
     }
@@ -114,6 +188,9 @@ impl TimeRow {
         for m in &self.spans {
             out.extend_from_slice(&[m.uz, m.az, m.uy, m.uy_rel, m.ay]);
         }
+        for m in &self.modules {
+            out.extend_from_slice(&m.words());
+        }
     }
 }
 
@@ -132,13 +209,32 @@ pub struct Observer {
     /// Every how many steps a row is taken, if rows are taken.
     every: Option<u64>,
     row: TimeRow,
+    /// The module car: each module's extremes, the readings of now, and the body's vertical
+    /// and pitch accelerations of every step for its Sperling index (reserved for the whole run
+    /// at the start, so that observing never allocates).
+    modules: Vec<ModuleSummary>,
+    module_now: Vec<ModuleReading>,
+    body_acc: Vec<(f64, f64)>,
 }
 
 impl Observer {
     /// `every`: take a time-history row every so many steps, or never.
     pub fn new(sim: &Simulation, every: Option<u64>) -> Self {
         let record_spans = sim.model().scenario.record_spans.clone();
+        let modules = sim.module_car().map_or(0, |m| m.params().count);
+        let extremes = ModuleSummary {
+            gap_z_min: f64::INFINITY,
+            gap_z_max: f64::NEG_INFINITY,
+            ..ModuleSummary::default()
+        };
         Self {
+            modules: vec![extremes; modules],
+            module_now: vec![ModuleReading::default(); modules],
+            body_acc: Vec::with_capacity(if modules > 0 {
+                sim.model().steps as usize + 1
+            } else {
+                0
+            }),
             vehicle: None,
             spans: vec![SpanSummary::default(); sim.model().guideway.spans],
             solver: SolverSummary::default(),
@@ -146,6 +242,7 @@ impl Observer {
             saturated_total: 0,
             row: TimeRow {
                 spans: vec![Midspan::default(); record_spans.len()],
+                modules: vec![ModuleReading::default(); modules],
                 ..TimeRow::default()
             },
             record_spans,
@@ -183,6 +280,19 @@ impl Observer {
             if r.contact && !v.contact {
                 v.contact = true;
                 v.first_contact_s = Some(sim.time_s());
+            }
+        }
+        if !self.modules.is_empty() {
+            ModuleReading::all(sim, &mut self.module_now);
+            for (s, r) in self.modules.iter_mut().zip(&self.module_now) {
+                s.gap_z_min = s.gap_z_min.min(r.gap_z_min);
+                s.gap_z_max = s.gap_z_max.max(r.gap_z_max);
+                s.a_z_max = s.a_z_max.max(r.a_z_m_s2);
+                s.a_y_max = s.a_y_max.max(r.a_y_m_s2.abs());
+            }
+            if sim.step_index() > 0 {
+                let c = sim.car();
+                self.body_acc.push((c.a[VERTICAL], c.a[PITCH]));
             }
         }
         let g = sim.guideway();
@@ -228,6 +338,15 @@ impl Observer {
         for (m, &j) in r.spans.iter_mut().zip(&self.record_spans) {
             *m = sim.guideway().midspan(j - 1);
         }
+        r.modules.copy_from_slice(&self.module_now);
+    }
+
+    /// What the rows carry beyond the car.
+    pub fn layout(&self) -> RowLayout {
+        RowLayout {
+            record_spans: self.record_spans.clone(),
+            modules: self.modules.len(),
+        }
     }
 
     /// The spans whose midspans the rows carry (1-based).
@@ -269,14 +388,31 @@ impl Observer {
                 ((j + 1).to_string(), s)
             })
             .collect();
+        if !self.modules.is_empty() {
+            vehicle.sperling_wz = body_sperling(sim, &self.body_acc);
+        }
         Summary {
             vehicle,
             spans,
             solver,
             duration_s: sim.time_s(),
             dt_s: sim.model().dt_s,
+            modules: self.modules,
         }
     }
+}
+
+/// The body's W_z: the largest of its front end's, midpoint's and rear end's (the first and the
+/// last magnet's offsets), from its heave and pitch accelerations.
+fn body_sperling(sim: &Simulation, acc: &[(f64, f64)]) -> Option<f64> {
+    let d = sim.offsets();
+    let ends = [d[0], 0.0, d[d.len() - 1]];
+    ends.iter()
+        .filter_map(|&x| {
+            let a: Vec<f64> = acc.iter().map(|(z, p)| z + x * p).collect();
+            crate::ride::sperling_wz(&a, sim.model().dt_s)
+        })
+        .reduce(f64::max)
 }
 
 #[cfg(test)]

@@ -23,6 +23,21 @@ pub struct VehicleSummary {
     /// Fraction of magnet-periods whose commanded voltage was at the supply limit.
     #[serde(default)]
     pub saturated_fraction: f64,
+    /// The module car's body: Sperling's ride index W_z, the largest of its front end, midpoint
+    /// and rear end (docs/MODEL.md §10.5); absent for the rigid car.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sperling_wz: Option<f64>,
+}
+
+/// One levitation module's extremes over a run (`--car modules`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ModuleSummary {
+    /// Smallest and largest gap of its magnets (m).
+    pub gap_z_min: f64,
+    pub gap_z_max: f64,
+    /// Largest |vertical| acceleration of its magnets' points (m/s²) and of its lateral motion.
+    pub a_z_max: f64,
+    pub a_y_max: f64,
 }
 
 /// Maxima of absolute values at one span's midspan.
@@ -61,6 +76,9 @@ pub struct Summary {
     pub solver: SolverSummary,
     pub duration_s: f64,
     pub dt_s: f64,
+    /// The module car's modules, front first (`--car modules`); absent for the rigid car.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub modules: Vec<ModuleSummary>,
 }
 
 /// The loop's timing over a real-time run (`report.json` → `"loop"`), times in ns.

@@ -27,10 +27,7 @@ pub fn run(args: SimulateArgs) -> Result<Ending> {
     let every = (!args.output.no_timeseries).then_some(args.output.timeseries_every);
     let mut observer = Observer::new(lp.sim(), every);
     let mut csv = match every {
-        Some(_) => Some(CsvRows::new(
-            dir.timeseries_writer()?,
-            observer.record_spans(),
-        )?),
+        Some(_) => Some(CsvRows::of(dir.timeseries_writer()?, &observer.layout())?),
         None => None,
     };
     let write = "cannot write timeseries.csv";

@@ -1,6 +1,6 @@
 //! `timeseries.csv`: the columns of a [`TimeRow`] and their text (docs/OUTPUTS.md).
 
-use maglev_plant::observe::TimeRow;
+use maglev_plant::observe::{RowLayout, TimeRow};
 use std::fmt::Write as _;
 
 /// How a column's value is written.
@@ -58,12 +58,37 @@ pub const SPAN_QUANTITIES: [&str; 5] = [
     "ay_mid_m_s2",
 ];
 
+/// The quantities of each module of the module car, in column order (after the spans).
+pub const MODULE_QUANTITIES: [&str; maglev_plant::observe::MODULE_WORDS] = [
+    "z_m",
+    "pitch_rad",
+    "y_m",
+    "a_z_m_s2",
+    "a_y_m_s2",
+    "gap_z_min_m",
+    "gap_z_max_m",
+];
+
 /// The header line (with its newline) for rows carrying `record_spans`.
 pub fn header(record_spans: &[usize]) -> String {
+    header_of(&RowLayout {
+        record_spans: record_spans.to_vec(),
+        modules: 0,
+    })
+}
+
+/// The header line (with its newline) for rows of `layout`: the car, the spans, the modules
+/// (`module{m}_…`, m from 1 at the front).
+pub fn header_of(layout: &RowLayout) -> String {
     let mut h = car_columns().collect::<Vec<_>>().join(",");
-    for j in record_spans {
+    for j in &layout.record_spans {
         for q in SPAN_QUANTITIES {
             let _ = write!(h, ",span{j}_{q}");
+        }
+    }
+    for m in 1..=layout.modules {
+        for q in MODULE_QUANTITIES {
+            let _ = write!(h, ",module{m}_{q}");
         }
     }
     h.push('\n');
@@ -95,13 +120,24 @@ pub struct CsvRows<W: std::io::Write> {
 }
 
 impl<W: std::io::Write> CsvRows<W> {
-    pub fn new(mut out: W, record_spans: &[usize]) -> std::io::Result<Self> {
-        out.write_all(header(record_spans).as_bytes())?;
+    pub fn new(out: W, record_spans: &[usize]) -> std::io::Result<Self> {
+        Self::of(
+            out,
+            &RowLayout {
+                record_spans: record_spans.to_vec(),
+                modules: 0,
+            },
+        )
+    }
+
+    /// Rows of `layout` (the module car's carry its modules after the spans).
+    pub fn of(mut out: W, layout: &RowLayout) -> std::io::Result<Self> {
+        out.write_all(header_of(layout).as_bytes())?;
         Ok(Self {
             out,
             line: String::with_capacity(1024),
-            words: Vec::with_capacity(TimeRow::word_count(record_spans.len())),
-            row_words: TimeRow::word_count(record_spans.len()),
+            words: Vec::with_capacity(layout.words()),
+            row_words: layout.words(),
         })
     }
 

@@ -28,7 +28,7 @@ use crate::output::timeseries::CsvRows;
 use maglev_controller::ControlLaw;
 use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
-use maglev_plant::observe::{CarReading, Observer, TimeRow};
+use maglev_plant::observe::{CarReading, Observer};
 use maglev_plant::simulation::Simulation;
 use maglev_plant::timing::{Arrivals, Due, Emulation, Fate};
 use maglev_shared::clock::{monotonic_ns, Schedule, Waiting};
@@ -299,9 +299,9 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         let mut observer = Observer::new(&sim, csv.is_some().then_some(every));
         let mut rows = match csv {
             Some(w) => {
-                let spans = observer.record_spans();
-                let csv = CsvRows::new(w, spans)?;
-                Some(Spool::new(csv, TimeRow::word_count(spans.len()))?)
+                let layout = observer.layout();
+                let csv = CsvRows::of(w, &layout)?;
+                Some(Spool::new(csv, layout.words())?)
             }
             None => None,
         };
