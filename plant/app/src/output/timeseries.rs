@@ -188,6 +188,29 @@ mod tests {
         assert_eq!(listed, car_columns().collect::<Vec<_>>());
     }
 
+    /// docs/OUTPUTS.md lists the module car's columns the code writes, in order.
+    #[test]
+    fn outputs_md_lists_the_module_columns_in_order() {
+        let doc = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../docs/OUTPUTS.md"
+        ))
+        .unwrap();
+        let start = doc.find("### Module columns").unwrap();
+        let table = &doc[start..doc[start..].find("\n### ").unwrap() + start];
+        let listed: Vec<String> = table
+            .lines()
+            .filter_map(|l| l.strip_prefix("| `module{m}_"))
+            .map(|l| l.split('`').next().unwrap().to_string())
+            .collect();
+        assert_eq!(listed, MODULE_QUANTITIES);
+        let h = header_of(&RowLayout {
+            record_spans: vec![1],
+            modules: 2,
+        });
+        assert!(h.ends_with(",span1_ay_mid_m_s2,module1_z_m,module1_pitch_rad,module1_y_m,module1_a_z_m_s2,module1_a_y_m_s2,module1_gap_z_min_m,module1_gap_z_max_m,module2_z_m,module2_pitch_rad,module2_y_m,module2_a_z_m_s2,module2_a_y_m_s2,module2_gap_z_min_m,module2_gap_z_max_m\n"), "{h}");
+    }
+
     /// A row's text: each column as its kind says, the spans in scientific notation.
     #[test]
     fn words_are_written_as_their_columns_say() {
