@@ -26,7 +26,7 @@ mod throughput;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use maglev_shared::params::ModelKind;
+use maglev_shared::params::{CarKind, ModelKind};
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -94,12 +94,22 @@ fn step_cases(quick: bool) -> Vec<Case> {
     let mut cases = vec![
         Case {
             model: ModelKind::Paper,
+            car: CarKind::Rigid,
             magnets: 16,
             modes: 20,
             spans: 80,
         },
         Case {
             model: ModelKind::Ems,
+            car: CarKind::Rigid,
+            magnets: 16,
+            modes: 20,
+            spans: 80,
+        },
+        // The module car (docs/MODEL.md §10): its own target.
+        Case {
+            model: ModelKind::Ems,
+            car: CarKind::Modules,
             magnets: 16,
             modes: 20,
             spans: 80,
@@ -115,6 +125,7 @@ fn step_cases(quick: bool) -> Vec<Case> {
             for &spans in grid.2 {
                 let c = Case {
                     model: ModelKind::Paper,
+                    car: CarKind::Rigid,
                     magnets,
                     modes,
                     spans,
@@ -160,10 +171,10 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
     let cases = step_cases(cli.quick);
     let steps = if cli.quick { 3000 } else { 20_000 };
     eprintln!("maglev-bench step: {} cases × {steps} steps", cases.len());
-    // The two MG-2 cases of the targets (first) three quarters along the crossing, where most
+    // The three MG-2 cases of the targets (first) three quarters along the crossing, where most
     // spans have been passed (the worst case); the rest of the grid there too, but in --quick
     // with the car just onto the guideway (its long guideways would take minutes to reach).
-    let (targets, grid) = cases.split_at(2);
+    let (targets, grid) = cases.split_at(3);
     let mut results = step_cost::measure(targets, steps, 500, 0.75)?;
     let late = if cli.quick { 0.0 } else { 0.75 };
     results.extend(step_cost::measure(grid, steps, 500, late)?);
@@ -185,7 +196,7 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
     let mut work = Map::new();
     for r in &results {
         t.row(vec![
-            r.case.model.name().to_string(),
+            r.case.name().to_string(),
             r.case.magnets.to_string(),
             r.case.modes.to_string(),
             r.case.spans.to_string(),
@@ -201,7 +212,7 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
         map.insert(r.case.key(), serde_json::to_value(r)?);
         let key = format!(
             "{}/{}/{}/{}",
-            r.case.model.name(),
+            r.case.name(),
             r.case.magnets,
             r.case.modes,
             r.case.spans
@@ -210,7 +221,7 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
     }
     let paper: Vec<_> = results
         .iter()
-        .filter(|r| r.case.model == ModelKind::Paper)
+        .filter(|r| r.case.model == ModelKind::Paper && r.case.car == CarKind::Rigid)
         .cloned()
         .collect();
     let fits = plots::fits(&paper);
@@ -246,10 +257,10 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
     out.section(
         "Plant step cost",
         &format!(
-            "{}\n(window from {:.0} % of the crossing for the first two, {:.0} % for the others; {steps} steps per case; rate: the loop rate at which the step takes half the period; period work: the step, the observation and the time-history row copied into the spool, as the loop does them; plot: {})\n\nLinear fit of the mean against modes × spans, per K:\n\n{}",
+            "{}\n(window from {:.0} % of the crossing for the first three, {:.0} % for the others; {steps} steps per case; rate: the loop rate at which the step takes half the period; period work: the step, the observation and the time-history row copied into the spool, as the loop does them; plot: {})\n\nLinear fit of the mean against modes × spans, per K:\n\n{}",
             t.render(),
             100.0 * results[0].window_start,
-            100.0 * results[2].window_start,
+            100.0 * results[3].window_start,
             svg.as_deref().unwrap_or("none written"),
             ft.render()
         ),
@@ -281,6 +292,17 @@ fn step(cli: &Cli, out: &mut Out) -> Result<()> {
             w.p50_ns <= 5_000 && w.p99_ns <= 15_000,
         );
     }
+    let modules = &results[2].period_work;
+    out.target(
+        "plant per-period work (step, observation, row), ems-modules MG-2 (4 modules), 80 spans, 20 modes",
+        "p50 ≤ 6 µs, p99 ≤ 15 µs",
+        format!(
+            "p50 {:.2} µs, p99 {:.2} µs",
+            modules.p50_ns as f64 / 1e3,
+            modules.p99_ns as f64 / 1e3
+        ),
+        modules.p50_ns <= 6_000 && modules.p99_ns <= 15_000,
+    );
     let ems = &results[1];
     let ratio = ems.mean_ns / mg2.mean_ns;
     out.target(

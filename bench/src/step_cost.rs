@@ -12,7 +12,7 @@ use maglev_plant::model::Model;
 use maglev_plant::observe::Observer;
 use maglev_plant_app::output::timeseries::CsvRows;
 use maglev_plant_app::rig::spool::Spool;
-use maglev_shared::params::ModelKind;
+use maglev_shared::params::{CarKind, ModelKind};
 use maglev_shared::scenario::{Scenario, VehicleKind};
 use serde::Serialize;
 use std::time::Instant;
@@ -20,19 +20,34 @@ use std::time::Instant;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct Case {
     pub model: ModelKind,
+    /// The module car (`ems-modules/…`) or the rigid one (not written: earlier results' form).
+    #[serde(skip_serializing_if = "is_rigid")]
+    pub car: CarKind,
     pub magnets: usize,
     pub modes: usize,
     pub spans: usize,
 }
 
+fn is_rigid(c: &CarKind) -> bool {
+    *c == CarKind::Rigid
+}
+
 impl Case {
     /// `K/modes/spans` for the paper's model (the keys of earlier results), `ems/K/modes/spans`
-    /// for the EMS.
+    /// for the EMS, `ems-modules/K/modes/spans` for the EMS on the module car.
     pub fn key(&self) -> String {
         let k = format!("{}/{}/{}", self.magnets, self.modes, self.spans);
         match self.model {
             ModelKind::Paper => k,
-            ModelKind::Ems => format!("ems/{k}"),
+            ModelKind::Ems => format!("{}/{k}", self.name()),
+        }
+    }
+
+    /// The model's name, `ems-modules` for the module car.
+    pub fn name(&self) -> &'static str {
+        match self.car {
+            CarKind::Rigid => self.model.name(),
+            CarKind::Modules => "ems-modules",
         }
     }
 }
@@ -89,6 +104,7 @@ impl Runner {
     fn new(case: Case) -> anyhow::Result<Self> {
         let scenario = Scenario {
             model: case.model,
+            car: case.car,
             vehicle: VehicleKind::Mg2,
             magnets: Some(case.magnets),
             modes: case.modes,
