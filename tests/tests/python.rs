@@ -98,12 +98,15 @@ fn figures(v: &serde_json::Value, path: String, out: &mut Vec<(String, f64)>) {
 #[test]
 fn the_python_controller_reproduces_simulate_in_lockstep_for_both_models() {
     let _serial = serial();
-    for model in ["paper", "ems"] {
-        let dir = scratch(&format!("python-{model}"));
+    // Both models, and the EMS on the module car (its integrals per module: `groups`).
+    for (model, car) in [("paper", "rigid"), ("ems", "rigid"), ("ems", "modules")] {
+        let dir = scratch(&format!("python-{model}-{car}"));
         let bin = controller_bin(&dir);
         let args = [
             "--model",
             model,
+            "--car",
+            car,
             "--spans",
             "3",
             "--duration",
