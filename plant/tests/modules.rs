@@ -456,3 +456,77 @@ fn undamped_air_springs_conserve_energy_and_damped_ones_dissipate_it() {
         ),
     );
 }
+
+/// Renders docs/MODEL.md §10.2's parameter table from what the model resolves.
+#[test]
+fn the_parameters_table_is_what_the_model_resolves() {
+    let p: Vec<ModuleParams> = CARS
+        .iter()
+        .map(|(v, _)| Model::build(&modules(*v)).unwrap().modules.unwrap())
+        .collect();
+    let v: Vec<maglev_shared::params::VehicleParams> = CARS
+        .iter()
+        .map(|(c, _)| Model::build(&modules(*c)).unwrap().vehicle)
+        .collect();
+    let row =
+        |name: &str, f: &dyn Fn(usize) -> String| format!("| {name} | {} | {} |\n", f(0), f(1));
+    let e = |x: f64| format!("{x:.3e}");
+    let mut t = String::from("| quantity | MG-1 | MG-2 |\n| --- | --- | --- |\n");
+    t += &row("modules M × magnets n", &|i| {
+        format!("{} × {}", p[i].count, p[i].per_module)
+    });
+    t += &row("module mass m_mod (kg), of it its magnets'", &|i| {
+        format!(
+            "{:.0}, {:.0}",
+            p[i].module_mass_kg,
+            p[i].per_module as f64 * v[i].magnet_mass_kg
+        )
+    });
+    t += &row("module pitch inertia (kg·m²)", &|i| {
+        format!("{:.0}", p[i].module_inertia_kgm2)
+    });
+    t += &row("body mass m_b = M0 − M m_mod (kg)", &|i| {
+        format!("{:.0}", p[i].body_mass_kg)
+    });
+    t += &row("body pitch and yaw inertia I_b (kg·m²)", &|i| {
+        format!("{:.0}", p[i].body_inertia_kgm2)
+    });
+    t += &row(
+        "air spring vertical k_z (N/m), c_z (N·s/m), per module",
+        &|i| {
+            format!(
+                "{}, {}",
+                e(p[i].spring.vertical_n_per_m),
+                e(p[i].spring.vertical_n_s_per_m)
+            )
+        },
+    );
+    t += &row("air spring lateral k_y (N/m), c_y (N·s/m)", &|i| {
+        format!(
+            "{}, {}",
+            e(p[i].spring.lateral_n_per_m),
+            e(p[i].spring.lateral_n_s_per_m)
+        )
+    });
+    let modes: Vec<_> = p.iter().map(|p| p.body_modes()).collect();
+    for (j, name) in ["bounce", "pitch", "lateral", "yaw"].iter().enumerate() {
+        t += &row(
+            &format!("body {name} on the springs, modules held: f (Hz), ζ"),
+            &|i| {
+                let m = modes[i][j].1;
+                format!("{:.3}, {:.3}", m.frequency_hz, m.damping_ratio)
+            },
+        );
+    }
+    t += &row("Σ m_mod D_m² (kg·m²), against the paper's I_T", &|i| {
+        format!(
+            "{:.0} vs {:.0}",
+            p[i].module_mass_kg * p[i].sum_centre_sq_m2(),
+            v[i].inertia_kgm2
+        )
+    });
+    assert!(
+        common::model_md_block("modules parameters") == t,
+        "docs/MODEL.md §10.2's parameter table should be:\n{t}"
+    );
+}

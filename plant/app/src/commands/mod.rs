@@ -20,7 +20,8 @@ pub fn run(cli: Cli) -> Result<Ending> {
         Command::Studies(args) => done(crate::studies::run(&crate::studies::StudyConfig {
             out: args.out,
             quick: args.quick,
-            models: args.model.models(),
+            models: crate::studies::study_model::StudyModel::of(&args.model.models(), args.car)
+                .map_err(anyhow::Error::msg)?,
             jobs: args
                 .jobs
                 .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get())),

@@ -3,14 +3,14 @@
 //! the threshold, not guess it.
 
 use super::jobs::{Excitation, Point};
-use maglev_shared::params::ModelKind;
+use super::study_model::StudyModel;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Claim {
     /// Which model's runs the verdict is on (`paper`, `ems`).
-    pub model: ModelKind,
+    pub model: StudyModel,
     pub id: u32,
     /// `a`, `b` when a claim is judged in parts (claim 4: MG-1 vs MG-2, the magnet sweep).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -61,7 +61,7 @@ fn ratio(
 }
 
 /// The verdicts on one model's runs (`speed`, `magnets` hold that model's points only).
-pub fn evaluate(model: ModelKind, speed: &[Point], magnets: &[Point]) -> Vec<Claim> {
+pub fn evaluate(model: StudyModel, speed: &[Point], magnets: &[Point]) -> Vec<Claim> {
     let vehicles = ["MG-1", "MG-2"];
     let al = |p: &Point| p.a_l_max;
     let av = |p: &Point| p.a_v_max;

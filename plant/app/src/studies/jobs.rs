@@ -1,9 +1,10 @@
 //! The job list of the studies: which crossings make up each sweep, and what one gives.
 
+use super::study_model::StudyModel;
 use anyhow::Result;
 use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
-use maglev_shared::params::ModelKind;
+use maglev_shared::params::CarKind;
 use maglev_shared::scenario::{Scenario, VehicleKind, WaveSpeed};
 use serde::{Deserialize, Serialize};
 
@@ -58,7 +59,7 @@ impl Excitation {
 /// One crossing of a sweep and its headline results.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Point {
-    pub model: ModelKind,
+    pub model: StudyModel,
     pub vehicle: String,
     pub magnets: usize,
     pub speed_kmh: f64,
@@ -87,9 +88,10 @@ pub struct Job {
 /// The studies' crossing for a vehicle: the default scenario with the alignment irregularity on
 /// (without it a_l,max without earthquake is the guidance loop's noise floor, and claims 2 and 5
 /// would hold trivially).
-pub fn base(model: ModelKind, vehicle: VehicleKind) -> Scenario {
+pub fn base(model: StudyModel, vehicle: VehicleKind) -> Scenario {
     Scenario {
-        model,
+        model: model.model,
+        car: model.car,
         vehicle,
         lateral_irregularity: Some(true),
         record_spans: vec![1],
@@ -107,7 +109,7 @@ pub fn vehicle_name(v: VehicleKind) -> &'static str {
 }
 
 /// The job list of one model: speed sweep (Figs. 9–10), magnet sweep (Fig. 11), sensitivity.
-pub fn jobs(quick: bool, model: ModelKind) -> Vec<Job> {
+pub fn jobs(quick: bool, model: StudyModel) -> Vec<Job> {
     let base = |vehicle| base(model, vehicle);
     let speeds: Vec<f64> = if quick {
         vec![40.0, 70.0, 100.0]
@@ -136,7 +138,24 @@ pub fn jobs(quick: bool, model: ModelKind) -> Vec<Job> {
     } else {
         &[2, 4, 6, 8, 12, 16, 20, 24, 32]
     };
-    for &k in magnets {
+    // The module car takes the K that fill its modules of four (at least two of them).
+    let fills = |k: usize| model.car == CarKind::Rigid || (k % 4 == 0 && k >= 8);
+    let magnets: Vec<usize> = magnets
+        .iter()
+        .map(|&k| {
+            if fills(k) {
+                k
+            } else {
+                (k.div_ceil(4) * 4).max(8)
+            }
+        })
+        .fold(Vec::new(), |mut v, k| {
+            if !v.contains(&k) {
+                v.push(k);
+            }
+            v
+        });
+    for &k in &magnets {
         for e in [Excitation::Uniform, Excitation::Wave100] {
             let mut s = Scenario {
                 magnets: Some(k),
@@ -198,7 +217,10 @@ impl Job {
         let sum = ClosedLoop::summary(Model::build(&self.scenario)?)?;
         let s = &self.scenario;
         Ok(Point {
-            model: s.model,
+            model: StudyModel {
+                model: s.model,
+                car: s.car,
+            },
             vehicle: vehicle_name(s.vehicle).to_string(),
             magnets: s.magnet_count(),
             speed_kmh: s.speed_kmh,

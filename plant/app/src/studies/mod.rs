@@ -16,6 +16,7 @@ mod claims;
 pub mod jobs;
 mod outputs;
 pub mod report;
+pub mod study_model;
 pub mod tasks;
 mod zn;
 
@@ -23,10 +24,10 @@ use crate::parallel::parallel;
 use crate::shard::{self, Shard, ShardFile};
 use anyhow::{Context, Result};
 use jobs::{Group, Point};
-use maglev_shared::params::ModelKind;
 use serde::{Deserialize, Serialize};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use study_model::StudyModel;
 use tasks::{History, Outcome, Task};
 
 /// What the command was asked to do.
@@ -34,7 +35,7 @@ use tasks::{History, Outcome, Task};
 pub struct StudyConfig {
     pub out: PathBuf,
     pub quick: bool,
-    pub models: Vec<ModelKind>,
+    pub models: Vec<StudyModel>,
     /// Worker threads (default: the machine's cores).
     pub jobs: usize,
     pub progress: bool,
@@ -44,7 +45,7 @@ pub struct StudyConfig {
 /// The settings that decide the task list (what a shard file records).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
-    pub models: Vec<ModelKind>,
+    pub models: Vec<StudyModel>,
     pub quick: bool,
 }
 
@@ -136,7 +137,7 @@ pub const REPORT: &str = "report.md";
 #[derive(Debug, Serialize)]
 struct StudiesJson {
     quick: bool,
-    models: Vec<ModelKind>,
+    models: Vec<StudyModel>,
     zn: Vec<zn::ZnResult>,
     speed_sweep: Vec<Point>,
     magnet_sweep: Vec<Point>,
@@ -154,7 +155,7 @@ fn assemble(
 ) -> Result<Vec<claims::Claim>> {
     let mut files = Vec::new();
     let (mut zn_jobs, mut zn_runs) = (Vec::new(), Vec::new());
-    let mut histories: Vec<(ModelKind, History)> = Vec::new();
+    let mut histories: Vec<(StudyModel, History)> = Vec::new();
     let (mut speed, mut magnets, mut sensitivity) = (Vec::new(), Vec::new(), Vec::new());
     for (task, outcome) in all.iter().zip(outcomes) {
         match (task, outcome) {

@@ -2,30 +2,33 @@
 //! paper's figures, one set per model (the paper's under its names, the EMS's with `_ems`).
 
 use super::jobs::{Excitation, Point};
+use super::study_model::StudyModel;
 use super::tasks::History;
 use crate::output::csv::write_csv;
 use crate::plot::{Chart, Panel, Series};
 use anyhow::Result;
-use maglev_shared::params::ModelKind;
+use maglev_shared::params::{CarKind, ModelKind};
 use std::path::{Path, PathBuf};
 
-/// `""` for the paper's files, `"_ems"` for the EMS's.
-pub fn suffix(model: ModelKind) -> &'static str {
-    match model {
-        ModelKind::Paper => "",
-        ModelKind::Ems => "_ems",
+/// `""` for the paper's files, `"_ems"` for the EMS's, `"_ems-modules"` for the module car's.
+pub fn suffix(model: StudyModel) -> &'static str {
+    match (model.model, model.car) {
+        (ModelKind::Paper, _) => "",
+        (ModelKind::Ems, CarKind::Rigid) => "_ems",
+        (ModelKind::Ems, CarKind::Modules) => "_ems-modules",
     }
 }
 
 /// " (EMS)" in a figure's title for the EMS, nothing for the paper's.
-fn title_note(model: ModelKind) -> &'static str {
-    match model {
-        ModelKind::Paper => "",
-        ModelKind::Ems => " (EMS)",
+fn title_note(model: StudyModel) -> &'static str {
+    match (model.model, model.car) {
+        (ModelKind::Paper, _) => "",
+        (ModelKind::Ems, CarKind::Rigid) => " (EMS)",
+        (ModelKind::Ems, CarKind::Modules) => " (EMS, module car)",
     }
 }
 
-pub fn write_histories(dir: &Path, model: ModelKind, hist: &[History]) -> Result<Vec<PathBuf>> {
+pub fn write_histories(dir: &Path, model: StudyModel, hist: &[History]) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     let (sfx, note) = (suffix(model), title_note(model));
     for (h, name) in hist.iter().zip(["mg1", "mg2"]) {
@@ -137,7 +140,7 @@ pub fn write_tables(
 /// Figs. 9–11 of one model from its speed and magnet sweeps.
 pub fn write_sweep_figures(
     dir: &Path,
-    model: ModelKind,
+    model: StudyModel,
     speed: &[Point],
     magnets: &[Point],
 ) -> Result<Vec<PathBuf>> {

@@ -38,6 +38,7 @@ pub fn render(studies: &Value, links: &str) -> Result<String> {
         };
         let (name, sfx) = match model {
             "ems" => ("the EMS model", "_ems"),
+            "ems-modules" => ("the EMS on the module car", "_ems-modules"),
             _ => ("the paper's model", ""),
         };
         let fig = |stem: &str, alt: &str| -> String {

@@ -2,6 +2,7 @@
 //! over threads, sliced into shards (`--shard I/N`) and merged back — and what each gives.
 
 use super::jobs::{self, base, Job, Point};
+use super::study_model::StudyModel;
 use super::zn::{self, ZnJob};
 use anyhow::Result;
 use maglev_plant::car::{LATERAL, VERTICAL};
@@ -27,7 +28,7 @@ pub enum Task {
     Zn(ZnJob),
     /// The time histories of one vehicle.
     History {
-        model: ModelKind,
+        model: StudyModel,
         vehicle: VehicleKind,
         duration_s: Option<f64>,
     },
@@ -43,10 +44,10 @@ pub enum Outcome {
 }
 
 /// The whole list, in a fixed order: per model, Z-N runs (paper), histories, sweeps.
-pub fn tasks(models: &[ModelKind], quick: bool) -> Vec<Task> {
+pub fn tasks(models: &[StudyModel], quick: bool) -> Vec<Task> {
     let mut out = Vec::new();
     for &model in models {
-        if model == ModelKind::Paper {
+        if model.model == ModelKind::Paper {
             out.extend(zn::jobs(quick).into_iter().map(Task::Zn));
         }
         for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
@@ -79,7 +80,7 @@ impl Task {
     }
 }
 
-fn history(model: ModelKind, vehicle: VehicleKind, duration_s: Option<f64>) -> Result<History> {
+fn history(model: StudyModel, vehicle: VehicleKind, duration_s: Option<f64>) -> Result<History> {
     let s = Scenario {
         duration_s,
         ..base(model, vehicle)
