@@ -134,6 +134,27 @@ fn results_md_is_the_report_the_committed_studies_json_renders_to() {
     }
 }
 
+/// The module car's studies (`studies --model ems --car modules`), committed in
+/// docs/results/modules: its report is what its studies.json renders to, full, every file there.
+#[test]
+fn the_module_cars_studies_report_is_what_its_studies_json_renders_to() {
+    use maglev_plant_app::studies::report::render;
+    let dir = root().join("docs/results/modules");
+    let text = std::fs::read_to_string(dir.join("studies.json")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        report == render(&json, "").unwrap(),
+        "docs/results/modules/report.md is not what its studies.json renders to"
+    );
+    assert_eq!(json["models"], serde_json::json!(["ems-modules"]));
+    assert_eq!(json["quick"], false);
+    for f in json["files"].as_array().unwrap() {
+        let f = f.as_str().unwrap();
+        assert!(dir.join(f).is_file(), "docs/results/modules/{f} is missing");
+    }
+}
+
 /// Every `maglev-plant` command in the job specs of docs/cluster, with the schedulers' variables
 /// given sample values, parses with this build's flags.
 #[test]
