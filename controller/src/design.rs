@@ -98,7 +98,7 @@ pub fn setup(
         groups,
     } = levitation
     {
-        if *groups == 0 || k % *groups as usize != 0 {
+        if *groups == 0 || !k.is_multiple_of(*groups as usize) {
             return Err(SetupError::Groups {
                 groups: *groups,
                 magnets: k,

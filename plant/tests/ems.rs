@@ -7,7 +7,7 @@ mod common;
 
 use common::{rel, run_with};
 use maglev_controller::design::ems_gains;
-use maglev_controller::ems::EmsLevitation;
+use maglev_controller::ems::{EmsLevitation, Frames};
 use maglev_plant::analysis::{levitation_loops, Mode};
 use maglev_plant::magnet::MagnetModel;
 use maglev_plant::model::Model;
@@ -146,7 +146,8 @@ fn identified_poles(model: &Model) -> Vec<Complex<f64>> {
         (v.gap_z0_m, v.gamma_z0(), v.voltage0_v()),
         setup.supply_limit_v,
         t,
-        [0.0; MAX_MAGNETS],
+        // One magnet: no offset, no pitch to fit.
+        Frames::one(1, [0.0; MAX_MAGNETS], [0.0; MAX_MAGNETS]),
     );
     let mut x = [v.gap_z0_m + 1e-5, 0.0, v.gamma_z0()];
     let mut e = Vec::new();
@@ -161,7 +162,7 @@ fn identified_poles(model: &Model) -> Vec<Complex<f64>> {
             offset_y_rate_m_per_s: 0.0,
         };
         let mut volts = [0.0];
-        law.update(&[sample], &[0.0], &mut volts);
+        law.update(&[sample], &mut volts);
         for _ in 0..sub {
             x = one.rk4(x, volts[0], None, t / sub as f64);
         }

@@ -81,6 +81,37 @@ pub struct Summary {
     pub modules: Vec<ModuleSummary>,
 }
 
+/// A thread's counts from the kernel (`getrusage(RUSAGE_THREAD)`), or their growth over an
+/// interval.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ThreadUsage {
+    pub minor_faults: u64,
+    pub major_faults: u64,
+    /// The thread gave up the CPU (a sleep, a blocking call).
+    pub voluntary_switches: u64,
+    /// The thread was preempted: something else ran on its core while it wanted to run.
+    pub involuntary_switches: u64,
+    /// CPU time, user and system (ns).
+    pub cpu_ns: u64,
+}
+
+impl ThreadUsage {
+    /// The growth from `earlier` to `self`.
+    pub fn since(&self, earlier: &Self) -> Self {
+        Self {
+            minor_faults: self.minor_faults.saturating_sub(earlier.minor_faults),
+            major_faults: self.major_faults.saturating_sub(earlier.major_faults),
+            voluntary_switches: self
+                .voluntary_switches
+                .saturating_sub(earlier.voluntary_switches),
+            involuntary_switches: self
+                .involuntary_switches
+                .saturating_sub(earlier.involuntary_switches),
+            cpu_ns: self.cpu_ns.saturating_sub(earlier.cpu_ns),
+        }
+    }
+}
+
 /// The loop's timing over a real-time run (`report.json` → `"loop"`), times in ns.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct LoopReport {
@@ -111,6 +142,13 @@ pub struct LoopReport {
     pub telemetry_published: u64,
     #[serde(default)]
     pub telemetry_failed: u64,
+    /// What the kernel counted for the plant's loop thread over the loop (page faults, context
+    /// switches, CPU time): a step that took far longer than its work was preempted or faulted.
+    #[serde(default)]
+    pub loop_thread: ThreadUsage,
+    /// Plant steps (step + observe) that took more than 200 µs of wall time.
+    #[serde(default)]
+    pub plant_steps_over_200us: u64,
     /// When a command takes effect (`arrival`, `period-start`, `next-period`).
     #[serde(default)]
     pub command_timing: String,

@@ -129,3 +129,20 @@ pub fn install_stop_handler() {
 pub fn stop_requested() -> bool {
     STOP.load(std::sync::atomic::Ordering::Relaxed)
 }
+
+/// The calling thread's counts from the kernel: page faults, context switches, CPU time.
+pub fn thread_usage() -> crate::report::ThreadUsage {
+    // SAFETY: getrusage writes the struct it is given; RUSAGE_THREAD is the calling thread.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe {
+        libc::getrusage(libc::RUSAGE_THREAD, &mut u);
+    }
+    let ns = |t: libc::timeval| t.tv_sec as u64 * 1_000_000_000 + t.tv_usec as u64 * 1_000;
+    crate::report::ThreadUsage {
+        minor_faults: u.ru_minflt as u64,
+        major_faults: u.ru_majflt as u64,
+        voluntary_switches: u.ru_nvcsw as u64,
+        involuntary_switches: u.ru_nivcsw as u64,
+        cpu_ns: ns(u.ru_utime) + ns(u.ru_stime),
+    }
+}

@@ -452,7 +452,7 @@ impl Scenario {
             ));
         }
         let n = self.magnets_per_module();
-        if k % n != 0 || k / n < 2 {
+        if !k.is_multiple_of(n) || k / n < 2 {
             return Err(ScenarioError::Car(format!(
                 "K = {k} magnets do not divide into the {}'s levitation modules of {n} magnets with at least two modules: K must be a multiple of {n} from {} to {}",
                 self.vehicle.name(),

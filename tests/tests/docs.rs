@@ -460,3 +460,37 @@ fn the_mg2_gap_and_delay_margin_quoted_elsewhere_are_those_of_the_ems_runs() {
         );
     }
 }
+
+/// OUTPUTS.md's misses.csv header and cause table are the code's (`MissLog::HEADER`,
+/// `MissCause::ALL` with their names and meanings).
+#[test]
+fn outputs_md_states_the_misses_csv_the_code_writes() {
+    use maglev_plant_app::rig::misses::MissLog;
+    use maglev_shared::telemetry::MissCause;
+    let doc = std::fs::read_to_string(root().join("docs/OUTPUTS.md")).unwrap();
+    assert_eq!(
+        embedded(&doc, "misses.csv header").trim(),
+        MissLog::<Vec<u8>>::HEADER,
+        "docs/OUTPUTS.md's misses.csv header"
+    );
+    let mut table = String::from("| cause | meaning |\n| --- | --- |\n");
+    for c in MissCause::ALL {
+        table += &format!("| `{}` | {} |\n", c.name(), c.meaning());
+    }
+    assert_eq!(
+        embedded(&doc, "miss causes").trim(),
+        table.trim(),
+        "docs/OUTPUTS.md's cause table"
+    );
+    for key in [
+        "misses_by_cause",
+        "unknown_stamps",
+        "telemetry_published",
+        "telemetry_failed",
+    ] {
+        assert!(
+            doc.contains(&format!("`{key}`")),
+            "OUTPUTS.md names loop.{key}"
+        );
+    }
+}

@@ -155,8 +155,9 @@ fn the_committed_results_are_what_the_code_computes() {
             .unwrap()
             .flatten()
             .map(|e| e.file_name().to_string_lossy().into_owned())
-            // `margins` writes there too (checked by docs.rs against its own margins.json).
-            .filter(|n| n != "margins")
+            // `margins` writes there too (checked by docs.rs against its own margins.json), and
+            // the module car's studies have their own directory (checked by docs.rs likewise).
+            .filter(|n| n != "margins" && n != "modules")
             .collect();
         v.sort();
         v

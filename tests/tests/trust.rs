@@ -220,10 +220,12 @@ fn in_real_time_a_rogue_that_pre_empts_the_controller_does_not_fly_the_car() {
     );
     assert_eq!(l["rejected_commands"], 0, "{l}");
     assert_eq!(l["controller_restarts"], 0, "{l}");
-    // The controller answered (the machine may steal a few periods) and the car flew as the
-    // controller flew it: no contact, the gap open and within the band it keeps.
+    // The controller answered (the rogue is a third busy process on two cores, so the machine
+    // may steal a few periods: under 5 %, where a rogue that blocked it would cost them all) and
+    // the car flew as the controller flew it: no contact, the gap open and within its band.
+    let cycles = l["cycles"].as_u64().unwrap();
     assert!(
-        l["misses_excluding_late_wakeups"].as_u64().unwrap() < 20,
+        l["misses_excluding_late_wakeups"].as_u64().unwrap() < cycles / 20,
         "{l}"
     );
     let s = read_json(&out.join("summary.json"));

@@ -71,6 +71,16 @@ pub fn table(r: &RunReport) -> String {
     s += &row("  controller → plant", &l.controller_to_plant_ns);
     s += &row("plant wake-up lateness", &l.wakeup_late_ns);
     s += &row("plant step + observe", &l.plant_step_ns);
+    let u = &l.loop_thread;
+    s += &format!(
+        "  loop thread: {} steps over 200 µs; {} involuntary switches (preempted), {} voluntary, {} minor page faults, {} major; CPU {:.3} s\n",
+        l.plant_steps_over_200us,
+        u.involuntary_switches,
+        u.voluntary_switches,
+        u.minor_faults,
+        u.major_faults,
+        u.cpu_ns as f64 / 1e9
+    );
     if !r.faults.is_empty() {
         s += &format!(
             "  faults ({} restarts; held {} periods, backup law {}, zero voltage {}):\n",

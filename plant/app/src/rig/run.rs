@@ -414,24 +414,24 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
 
     /// Every period until the scenario ends or a stop is asked for; how the run ended.
     fn run_periods(&mut self) -> Result<&'static str, RigError> {
+        let usage = rt::thread_usage();
+        let ended = self.run_until_done();
+        self.lp.loop_thread = rt::thread_usage().since(&usage);
         #[cfg(test)]
-        let mut allocations = None;
+        tests::loop_ended();
+        ended
+    }
+
+    fn run_until_done(&mut self) -> Result<&'static str, RigError> {
         while !self.sim.finished() {
             if rt::stop_requested() {
                 return Ok("interrupted");
             }
             #[cfg(test)]
             if self.lp.cycles == tests::WARM_PERIODS {
-                allocations = Some(tests::allocations());
+                tests::loop_warm();
             }
             self.period()?;
-        }
-        #[cfg(test)]
-        if let Some(a) = allocations {
-            tests::LOOP_ALLOCATIONS.store(
-                tests::allocations() - a,
-                std::sync::atomic::Ordering::Relaxed,
-            );
         }
         Ok("completed")
     }
@@ -973,6 +973,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         lp.controller_to_plant_ns = totals.percentiles(Metric::ControllerToPlant);
         lp.wakeup_late_ns = totals.percentiles(Metric::WakeupLate);
         lp.plant_step_ns = Percentiles::of(&step_cost);
+        lp.plant_steps_over_200us = step_cost.count_between(200_001, u64::MAX);
         let summary = observer.finish(&sim);
         let csv = match rows {
             Some(s) => {
@@ -1082,6 +1083,21 @@ mod tests {
     pub const WARM_PERIODS: u64 = 20;
     /// The loop thread's allocations from its `WARM_PERIODS`-th period to its end.
     pub static LOOP_ALLOCATIONS: AtomicU64 = AtomicU64::new(u64::MAX);
+    thread_local! {
+        static AT_WARM: Cell<Option<u64>> = const { Cell::new(None) };
+    }
+
+    /// The loop reached `WARM_PERIODS`: counting starts.
+    pub fn loop_warm() {
+        AT_WARM.with(|w| w.set(Some(allocations())));
+    }
+
+    /// The loop ended: its allocations since warm go to `LOOP_ALLOCATIONS`.
+    pub fn loop_ended() {
+        if let Some(a) = AT_WARM.with(Cell::take) {
+            LOOP_ALLOCATIONS.store(allocations() - a, Ordering::Relaxed);
+        }
+    }
     use crate::rig::{ControllerSource, OnLoss, Pace, RunConfig};
     use maglev_controller::client::{self, ClientConfig, Outcome};
     use maglev_shared::ipc::Local;

@@ -139,7 +139,7 @@ pub fn jobs(quick: bool, model: StudyModel) -> Vec<Job> {
         &[2, 4, 6, 8, 12, 16, 20, 24, 32]
     };
     // The module car takes the K that fill its modules of four (at least two of them).
-    let fills = |k: usize| model.car == CarKind::Rigid || (k % 4 == 0 && k >= 8);
+    let fills = |k: usize| model.car == CarKind::Rigid || (k.is_multiple_of(4) && k >= 8);
     let magnets: Vec<usize> = magnets
         .iter()
         .map(|&k| {
