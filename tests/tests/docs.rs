@@ -190,11 +190,13 @@ fn the_cluster_job_specs_use_flags_that_exist() {
 }
 
 /// The committed margins runs, in the order the docs show them.
-const MARGINS: [(&str, &str); 4] = [
+const MARGINS: [(&str, &str); 6] = [
     ("paper MG-1", "paper-mg1"),
     ("paper MG-2", "paper-mg2"),
     ("EMS MG-1", "ems-mg1"),
     ("EMS MG-2", "ems-mg2"),
+    ("EMS modules MG-1", "ems-modules-mg1"),
+    ("EMS modules MG-2", "ems-modules-mg2"),
 ];
 
 #[test]

@@ -1,7 +1,7 @@
 //! The dimensions of a controller's timing margin, and how a value of each becomes a scenario:
 //! emulated in simulated time for the search, carried out for real for the confirmation.
 
-use maglev_shared::scenario::Scenario;
+use maglev_shared::scenario::{Scenario, MAX_DT_S};
 use serde::{Deserialize, Serialize};
 
 /// One way a controller's timing can go wrong.
@@ -73,7 +73,8 @@ impl Dimension {
             Self::Delay | Self::Jitter => (0.0, 1.0_f64.min(duration / 2.0)),
             Self::DropRate => (0.0, 1.0),
             Self::Stall => (0.0, (duration - STALL_AT_S).max(0.0)),
-            Self::Period => (base.dt_s, 100.0 * base.dt_s),
+            // No longer than the longest step the models are verified at (a longer one is refused).
+            Self::Period => (base.dt_s, (100.0 * base.dt_s).min(MAX_DT_S.max(base.dt_s))),
         }
     }
 

@@ -164,14 +164,18 @@ fn confirm(
     progress: bool,
 ) -> Result<Vec<Confirmation>> {
     let mut runs = Vec::new();
-    for factor in [SURVIVE_FACTOR, FAIL_FACTOR] {
-        let x = factor * margin;
+    let (_, cap) = d.range(&plan.scenario);
+    for nominal in [SURVIVE_FACTOR, FAIL_FACTOR] {
+        // Never beyond the dimension's largest value (a drop rate above 1 means nothing): the
+        // value actually run is the probe's.
+        let x = (nominal * margin).min(cap);
+        let factor = nominal;
         let s = d.apply(&plan.scenario, x, true);
         let mut discarded = Vec::new();
         loop {
             let tag = match discarded.len() {
-                0 => format!("x{factor}"),
-                n => format!("x{factor}-attempt{}", n + 1),
+                0 => format!("x{nominal}"),
+                n => format!("x{nominal}-attempt{}", n + 1),
             };
             let dir = realtime::dir_of(out, "realtime", d.key(), &tag);
             let r = realtime::run(
