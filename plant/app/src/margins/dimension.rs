@@ -133,4 +133,18 @@ mod tests {
         assert_eq!(real.faults, vec!["delay@0-3:700.000us".to_string()]);
         assert_eq!(real.command_delay_s, 0.0);
     }
+
+    #[test]
+    fn every_dimension_at_its_largest_value_makes_a_valid_scenario() {
+        let base = Scenario {
+            duration_s: Some(3.0),
+            ..Scenario::default()
+        };
+        for d in Dimension::ALL {
+            let (_, cap) = d.range(&base);
+            for real in [false, true] {
+                d.apply(&base, cap, real).validate().unwrap();
+            }
+        }
+    }
 }
