@@ -530,6 +530,15 @@ fn project_files() -> Vec<(String, std::path::PathBuf)> {
     found
 }
 
+/// The ids of the runs that have iceoryx2 files on this machine (under way, or left behind),
+/// sorted: how an onlooker finds the runs it could watch.
+pub fn run_ids_on_machine() -> Vec<String> {
+    let mut ids: Vec<String> = project_files().into_iter().map(|(run, _)| run).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids
+}
+
 /// Removes what runs of this project left behind when every one of their processes died
 /// (a SIGKILLed plant and its controller): their dead nodes' resources through iceoryx2 first,
 /// then any file of theirs that is left. Runs with a living node, and files younger than
