@@ -2,6 +2,8 @@
 //! read what they wrote.
 
 pub use maglev_plant_app::process::Child;
+pub mod scope;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Output, Stdio};
 use std::sync::OnceLock;

@@ -372,6 +372,14 @@ pub struct RunArgs {
     /// Run id: names the services and the iceoryx2 files. [default: generated]
     #[arg(long)]
     pub run_id: Option<String>,
+    /// Start the live viewer (maglev-scope, found beside this binary) beside the run and print
+    /// its URL. It only reads the run's telemetry, at the lowest priority, never on the
+    /// controller's core; it stops when the run's outputs are written.
+    #[arg(long)]
+    pub scope: bool,
+    /// Port of the viewer started by --scope (on 127.0.0.1).
+    #[arg(long, value_name = "PORT", default_value_t = 8765, requires = "scope")]
+    pub scope_port: u16,
     /// Core for the plant.
     #[arg(long, default_value_t = 0)]
     pub plant_core: usize,

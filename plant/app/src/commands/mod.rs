@@ -5,6 +5,7 @@ pub mod margins;
 pub mod params;
 pub mod run;
 pub mod simulate;
+pub mod viewer;
 
 use crate::cli::{Cli, Command};
 use crate::ending::Ending;

@@ -29,6 +29,7 @@ pub fn run(args: RunArgs) -> Result<Ending> {
     };
     // Everything is checked before anything is written.
     let mut cfg = config(&args, &scenario, &run_id)?;
+    let viewer_bin = args.scope.then(super::viewer::sibling_binary).transpose()?;
     let dir = RunDir::create(&args.out, args.output.overwrite)?;
     dir.write_scenario(&scenario)?;
     cfg.latency_log = Some(dir.path("latency.hlog"));
@@ -62,6 +63,11 @@ pub fn run(args: RunArgs) -> Result<Ending> {
         timeseries: csv,
         every: args.output.timeseries_every,
         misses: Some(Box::new(dir.writer("misses.csv")?)),
+    };
+    // The viewer waits for the run's services; it stops when this command returns.
+    let _viewer = match &viewer_bin {
+        Some(bin) => Some(super::viewer::start(bin, &args, &run_id)?),
+        None => None,
     };
     let (outcome, csv) = rig::run::run::<Ipc, _, _>(model, &cfg, clock, run_id, outputs)
         .context("the real-time run failed")?;
