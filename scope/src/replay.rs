@@ -7,6 +7,7 @@
 
 use crate::envelope::{Envelope, Meta, Phase, Point};
 use anyhow::{bail, Context, Result};
+use maglev_shared::faults::Fault;
 use maglev_shared::telemetry::{fault_kind_bit, FLAG_MISSED};
 use std::collections::HashSet;
 use std::path::Path;
@@ -73,7 +74,9 @@ pub fn load(dir: &Path) -> Result<Envelope> {
         .unwrap_or_default()
         .iter()
         .filter_map(|f| {
-            let bit = fault_kind_bit(f["kind"].as_str()?)?;
+            // The injected fault's kind (`kind` is what the plant detected).
+            let injected: Fault = f["injected"].as_str()?.parse().ok()?;
+            let bit = fault_kind_bit(injected.name())?;
             let from_s = f["injected_at_s"].as_f64()?;
             let to_s = f["recovered_at_s"].as_f64().unwrap_or(f64::INFINITY);
             Some(Span { bit, from_s, to_s })

@@ -90,11 +90,12 @@ fn the_page_follows_a_real_time_run_in_a_real_browser() {
         let s = page(&mut b, &tab);
         let now = monotonic_ns();
         for (key, f) in s["seen"].as_object().unwrap() {
-            if !seen_after_ns.contains_key(key) {
+            let kind = f["kind"].as_str().unwrap();
+            if !seen_after_ns.contains_key(kind) {
                 let begin: u64 = f["begin_mono_ns"].as_str().unwrap().parse().unwrap();
                 assert!(begin > 0, "{key}: no start instant");
                 seen_after_ns.insert(
-                    f["kind"].as_str().unwrap().to_string(),
+                    kind.to_string(),
                     (now.saturating_sub(begin), f["begin_t"].as_f64().unwrap()),
                 );
             }
