@@ -1,6 +1,6 @@
 //! `timeseries.csv`: the columns of a [`TimeRow`] and their text (docs/OUTPUTS.md).
 
-use maglev_plant::observe::TimeRow;
+use maglev_plant::observe::{RowLayout, TimeRow};
 use std::fmt::Write as _;
 
 /// How a column's value is written.
@@ -58,12 +58,37 @@ pub const SPAN_QUANTITIES: [&str; 5] = [
     "ay_mid_m_s2",
 ];
 
+/// The quantities of each module of the module car, in column order (after the spans).
+pub const MODULE_QUANTITIES: [&str; maglev_plant::observe::MODULE_WORDS] = [
+    "z_m",
+    "pitch_rad",
+    "y_m",
+    "a_z_m_s2",
+    "a_y_m_s2",
+    "gap_z_min_m",
+    "gap_z_max_m",
+];
+
 /// The header line (with its newline) for rows carrying `record_spans`.
 pub fn header(record_spans: &[usize]) -> String {
+    header_of(&RowLayout {
+        record_spans: record_spans.to_vec(),
+        modules: 0,
+    })
+}
+
+/// The header line (with its newline) for rows of `layout`: the car, the spans, the modules
+/// (`module{m}_…`, m from 1 at the front).
+pub fn header_of(layout: &RowLayout) -> String {
     let mut h = car_columns().collect::<Vec<_>>().join(",");
-    for j in record_spans {
+    for j in &layout.record_spans {
         for q in SPAN_QUANTITIES {
             let _ = write!(h, ",span{j}_{q}");
+        }
+    }
+    for m in 1..=layout.modules {
+        for q in MODULE_QUANTITIES {
+            let _ = write!(h, ",module{m}_{q}");
         }
     }
     h.push('\n');
@@ -95,13 +120,24 @@ pub struct CsvRows<W: std::io::Write> {
 }
 
 impl<W: std::io::Write> CsvRows<W> {
-    pub fn new(mut out: W, record_spans: &[usize]) -> std::io::Result<Self> {
-        out.write_all(header(record_spans).as_bytes())?;
+    pub fn new(out: W, record_spans: &[usize]) -> std::io::Result<Self> {
+        Self::of(
+            out,
+            &RowLayout {
+                record_spans: record_spans.to_vec(),
+                modules: 0,
+            },
+        )
+    }
+
+    /// Rows of `layout` (the module car's carry its modules after the spans).
+    pub fn of(mut out: W, layout: &RowLayout) -> std::io::Result<Self> {
+        out.write_all(header_of(layout).as_bytes())?;
         Ok(Self {
             out,
             line: String::with_capacity(1024),
-            words: Vec::with_capacity(TimeRow::word_count(record_spans.len())),
-            row_words: TimeRow::word_count(record_spans.len()),
+            words: Vec::with_capacity(layout.words()),
+            row_words: layout.words(),
         })
     }
 
@@ -150,6 +186,29 @@ mod tests {
             .map(|c| c.trim_matches('`'))
             .collect();
         assert_eq!(listed, car_columns().collect::<Vec<_>>());
+    }
+
+    /// docs/OUTPUTS.md lists the module car's columns the code writes, in order.
+    #[test]
+    fn outputs_md_lists_the_module_columns_in_order() {
+        let doc = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../docs/OUTPUTS.md"
+        ))
+        .unwrap();
+        let start = doc.find("### Module columns").unwrap();
+        let table = &doc[start..doc[start..].find("\n### ").unwrap() + start];
+        let listed: Vec<String> = table
+            .lines()
+            .filter_map(|l| l.strip_prefix("| `module{m}_"))
+            .map(|l| l.split('`').next().unwrap().to_string())
+            .collect();
+        assert_eq!(listed, MODULE_QUANTITIES);
+        let h = header_of(&RowLayout {
+            record_spans: vec![1],
+            modules: 2,
+        });
+        assert!(h.ends_with(",span1_ay_mid_m_s2,module1_z_m,module1_pitch_rad,module1_y_m,module1_a_z_m_s2,module1_a_y_m_s2,module1_gap_z_min_m,module1_gap_z_max_m,module2_z_m,module2_pitch_rad,module2_y_m,module2_a_z_m_s2,module2_a_y_m_s2,module2_gap_z_min_m,module2_gap_z_max_m\n"), "{h}");
     }
 
     /// A row's text: each column as its kind says, the spans in scientific notation.
