@@ -91,6 +91,7 @@ pub fn visit(t: &Telemetry, v: &mut impl Visitor) {
     v.f64("round_trip_us", us(legs.round_trip_ns));
     v.comment("the period's instants, CLOCK_MONOTONIC ns (0: did not happen)");
     v.u64("scheduled_ns", p.scheduled_ns);
+    v.u64("wait_ns", p.wait_ns);
     v.u64("woke_ns", p.woke_ns);
     v.u64("sample_sent_ns", p.sample_sent_ns);
     v.u64("ctrl_received_ns", p.ctrl_received_ns);
