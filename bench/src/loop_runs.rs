@@ -23,6 +23,8 @@ pub struct LoopSpec {
     pub waiting: &'static str,
     /// `--rt --dma-latency`: SCHED_FIFO, locked memory, /dev/cpu_dma_latency held at 0.
     pub rt: bool,
+    /// `--scope --scope-port P`: the live viewer beside the run.
+    pub scope_port: Option<u16>,
 }
 
 /// What one run gave: its report and the merged histograms of its interval log.
@@ -51,6 +53,9 @@ pub fn run(bins: &Bins, spec: &LoopSpec, duration_s: f64, dir: &Path) -> Result<
     }
     if spec.rt {
         cmd.args(["--rt", "--dma-latency"]);
+    }
+    if let Some(port) = spec.scope_port {
+        cmd.args(["--scope", "--scope-port", &port.to_string()]);
     }
     // Start-up (model, step budget, controller) plus the run, with a wide margin.
     let timeout = Duration::from_secs_f64(duration_s + 60.0);

@@ -5,12 +5,14 @@
 //!   cores, same rate, interleaved round by round;
 //! - `pacing`: the loop's period adherence at 1–20 kHz, beside cyclictest when installed;
 //! - `physics`: what the physics costs a 10 kHz loop under `--rt` (deadline misses with and
-//!   without it, interleaved), beside cyclictest at 100 µs when installed;
+//!   without it, and with the live viewer and a browser on its page, interleaved), beside
+//!   cyclictest at 100 µs when installed;
 //! - `step`: plant step cost as the model grows, with an SVG plot;
 //! - `throughput`: a study matrix in-process vs in lockstep over IPC;
 //! - `all` (the default): everything above.
 
 mod bins;
+mod browser;
 mod harness;
 mod loop_runs;
 mod pacing;
@@ -412,12 +414,12 @@ fn pacing(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<()
 fn physics(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<()> {
     let rounds = cli.rounds.unwrap_or(2);
     let seconds = cli.seconds.unwrap_or(if cli.quick { 2.0 } else { 10.0 });
-    eprintln!("maglev-bench physics: {rounds} rounds × 2 variants × {seconds} s at 10 kHz, --rt");
+    eprintln!("maglev-bench physics: {rounds} rounds × 3 variants × {seconds} s at 10 kHz, --rt");
     let p = physics_cost::measure(bins, rounds, seconds, work)?;
     out.section(
         "What the physics costs a 10 kHz loop",
         &format!(
-            "{}`maglev-plant run --period-us 100 --rt --dma-latency`, default scenario (MG-2, 80 spans, 20 modes), physics on and `--no-physics`, {rounds} interleaved rounds × {seconds} s each.\n",
+            "{}`maglev-plant run --period-us 100 --rt --dma-latency`, default scenario (MG-2, 80 spans, 20 modes), physics on, `--no-physics`, and physics on with `--scope` (the viewer, SCHED_IDLE on every core but the controller's) and a headless browser on its page, {rounds} interleaved rounds × {seconds} s each.\n",
             p.table()
         ),
     );
@@ -465,8 +467,81 @@ fn physics(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
         vs.map_or("cyclictest not installed".into(), |r| format!("{r:.2}×")),
         vs.is_some_and(|r| r <= 2.0),
     );
+    let scope = p.scope_ratio();
+    out.target(
+        "10 kHz deadline misses (--rt, physics on) with the viewer and a browser vs without",
+        "≤ 1.1×",
+        format!("{scope:.2}×"),
+        scope <= 1.1,
+    );
+    let ratios = out
+        .json
+        .get_mut("ratios")
+        .and_then(Value::as_object_mut)
+        .context("ratios is an object")?;
+    ratios.insert(
+        "misses_10khz_scope_on_vs_off".into(),
+        if scope.is_finite() {
+            json!(scope)
+        } else {
+            json!("inf")
+        },
+    );
+    // What telemetry costs the loop, from the 10 kHz runs with the physics (the largest of
+    // their rounds' percentiles).
+    let (p50, p99) = (p.on.telemetry_publish_p50_ns, p.on.telemetry_publish_p99_ns);
+    out.target(
+        "telemetry publishing per period, p50 (10 kHz --rt runs)",
+        "≤ 1 µs",
+        format!("{:.2} µs", p50 as f64 / 1e3),
+        p50 <= 1_000,
+    );
+    out.json.insert(
+        "telemetry_publish_ns".into(),
+        json!({"p50_ns": p50, "p99_ns": p99}),
+    );
     out.json.insert("physics_10khz".into(), p.json());
     Ok(())
+}
+
+/// The plant's per-period work inside the real 1 kHz loop (the latency part's physics-on
+/// runs) against the same work back to back (the step part), in one bench run.
+fn step_in_loop(out: &mut Out) {
+    let j = &out.json;
+    let in_loop = &j["round_trip"]["loop_physics_on"]["loop"];
+    let (Some(p50), Some(b2b)) = (
+        in_loop["plant_step_p50_ns"].as_u64(),
+        j["plant_period_work_ns"]["paper/16/20/80"]["p50_ns"].as_u64(),
+    ) else {
+        return;
+    };
+    let over = in_loop["plant_steps_over_200us"].as_u64().unwrap_or(0);
+    let preempted = in_loop["loop_thread_involuntary_switches"]
+        .as_u64()
+        .unwrap_or(0);
+    let ratio = p50 as f64 / b2b.max(1) as f64;
+    out.target(
+        "plant step p50 inside the 1 kHz loop vs back to back (MG-2, 80 spans, 20 modes)",
+        "≤ 2×",
+        format!(
+            "{ratio:.2}× ({:.2} vs {:.2} µs)",
+            p50 as f64 / 1e3,
+            b2b as f64 / 1e3
+        ),
+        ratio <= 2.0,
+    );
+    out.target(
+        "plant steps over 200 µs inside the 1 kHz loop",
+        "none",
+        format!("{over} (the loop thread was preempted {preempted} times)"),
+        over == 0,
+    );
+    if let Some(r) = out.json.get_mut("ratios").and_then(Value::as_object_mut) {
+        r.insert(
+            "plant_step_in_loop_vs_back_to_back_p50".into(),
+            json!(ratio),
+        );
+    }
 }
 
 fn throughput(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<()> {
@@ -520,6 +595,7 @@ fn main() -> Result<()> {
             pacing(&cli, b, &work.0, &mut out)?;
             physics(&cli, b, &work.0, &mut out)?;
             step(&cli, &mut out)?;
+            step_in_loop(&mut out);
             throughput(&cli, b, &work.0, &mut out)?;
         }
         Cmd::Pong(_) => unreachable!("handled above"),

@@ -235,6 +235,7 @@ pub fn measure(
                 period_us: rate.period_us,
                 waiting: rate.waiting,
                 rt: false,
+                scope_port: None,
             };
             let dir = work.join(format!("pacing-{}-{}", rate.period_us, rate.waiting));
             let run = loop_runs::run(bins, &spec, seconds, &dir)?;

@@ -36,6 +36,10 @@ pub struct Side {
     pub plant_step_p99_ns: u64,
     /// Every miss by its cause (`report.json → loop.misses_by_cause`), summed over the rounds.
     pub misses_by_cause: BTreeMap<String, u64>,
+    /// What publishing the telemetry cost the loop per period, p50 / p99 (ns), the largest of
+    /// the rounds' figures.
+    pub telemetry_publish_p50_ns: u64,
+    pub telemetry_publish_p99_ns: u64,
 }
 
 impl Side {
@@ -73,13 +77,25 @@ impl CyclicRounds {
 pub struct PhysicsCost {
     pub on: Side,
     pub off: Side,
+    /// Physics on with the live viewer beside the run (`--scope`) and a headless browser on
+    /// its page, interleaved with the others.
+    pub scope: Side,
+    /// The browser that watched the page, or why there was none.
+    pub browser: Result<&'static str, String>,
     pub cyclictest: Result<CyclicRounds, String>,
     pub rounds: usize,
     pub seconds: f64,
 }
 
+/// The variants of a round, in order: name, physics, viewer.
+const VARIANTS: [(&str, bool, bool); 3] = [
+    ("on", true, false),
+    ("off", false, false),
+    ("on + viewer", true, true),
+];
+
 pub fn measure(bins: &Bins, rounds: usize, seconds: f64, work: &Path) -> Result<PhysicsCost> {
-    let mut sides = [Side::default(), Side::default()].map(|mut s| {
+    let mut sides = [Side::default(), Side::default(), Side::default()].map(|mut s| {
         (s.sched_fifo, s.cpu_dma_latency) = (true, true);
         s
     });
@@ -88,22 +104,45 @@ pub fn measure(bins: &Bins, rounds: usize, seconds: f64, work: &Path) -> Result<
             .to_string()
     });
     let mut cyclictest = cyclic_bin.clone().map(|_| CyclicRounds::default());
+    let browser_bin = crate::browser::find();
+    let mut browser = browser_bin.ok_or_else(|| {
+        "no browser: chromium is not installed (`apt-get install chromium`), the viewer ran alone"
+            .to_string()
+    });
     for r in 0..rounds {
-        for (physics, side) in [true, false].into_iter().zip(sides.iter_mut()) {
+        for ((name, physics, scope), side) in VARIANTS.into_iter().zip(sides.iter_mut()) {
             eprintln!(
-                "  round {}/{rounds}: 10 kHz --rt, physics {} ({seconds:.1} s)",
-                r + 1,
-                if physics { "on" } else { "off" }
+                "  round {}/{rounds}: 10 kHz --rt, {name} ({seconds:.1} s)",
+                r + 1
             );
+            let scope_port = if scope {
+                Some(crate::browser::free_port()?)
+            } else {
+                None
+            };
             let spec = LoopSpec {
                 physics,
                 event: false,
                 period_us: PERIOD_US,
                 waiting: "hybrid",
                 rt: true,
+                scope_port,
             };
-            let dir = work.join(format!("physics-{}", if physics { "on" } else { "off" }));
+            let dir = work.join(format!("physics-{}", name.replace(' ', "-")));
+            let watching = match (scope_port, browser_bin) {
+                (Some(port), Some(bin)) => Some(crate::browser::Browser::open_when_up(
+                    bin,
+                    port,
+                    work.join("browser-profile"),
+                )),
+                _ => None,
+            };
             let run = loop_runs::run(bins, &spec, seconds, &dir)?;
+            if let Some(b) = watching {
+                if !b.opened() {
+                    browser = Err("the browser never reached the viewer's page".into());
+                }
+            }
             let (l, rt) = (&run.report.loop_, &run.report.processes.plant_rt);
             side.cycles += l.cycles;
             side.deadline_misses += l.deadline_misses;
@@ -117,6 +156,12 @@ pub fn measure(bins: &Bins, rounds: usize, seconds: f64, work: &Path) -> Result<
             for (cause, n) in &l.misses_by_cause {
                 *side.misses_by_cause.entry(cause.clone()).or_default() += n;
             }
+            side.telemetry_publish_p50_ns = side
+                .telemetry_publish_p50_ns
+                .max(l.telemetry_publish_ns.p50);
+            side.telemetry_publish_p99_ns = side
+                .telemetry_publish_p99_ns
+                .max(l.telemetry_publish_ns.p99);
         }
         // The machine's own floor, in the same round: SCHED_FIFO 80 and the CPU kept out of deep
         // idle, as the loop has them.
@@ -133,10 +178,12 @@ pub fn measure(bins: &Bins, rounds: usize, seconds: f64, work: &Path) -> Result<
             }
         }
     }
-    let [on, off] = sides;
+    let [on, off, scope] = sides;
     Ok(PhysicsCost {
         on,
         off,
+        scope,
+        browser,
         cyclictest,
         rounds,
         seconds,
@@ -150,6 +197,16 @@ impl PhysicsCost {
         match (self.on.miss_fraction(), self.off.miss_fraction()) {
             (on, off) if off > 0.0 => on / off,
             (on, _) if on > 0.0 => f64::INFINITY,
+            _ => 1.0,
+        }
+    }
+
+    /// Misses per period with the viewer and its browser over misses without (physics on in
+    /// both); 1 when neither missed, infinite when only the viewed runs did.
+    pub fn scope_ratio(&self) -> f64 {
+        match (self.scope.miss_fraction(), self.on.miss_fraction()) {
+            (with, without) if without > 0.0 => with / without,
+            (with, _) if with > 0.0 => f64::INFINITY,
             _ => 1.0,
         }
     }
@@ -178,6 +235,7 @@ impl PhysicsCost {
         cause_table(&[
             ("on", &self.on.misses_by_cause),
             ("off", &self.off.misses_by_cause),
+            ("on + viewer", &self.scope.misses_by_cause),
         ])
     }
 
@@ -190,9 +248,14 @@ impl PhysicsCost {
             "late wake-ups",
             "overruns",
             "plant step p50 / p99 µs",
+            "telemetry p50 / p99 µs",
             "SCHED_FIFO / dma",
         ]);
-        for (name, s) in [("on", &self.on), ("off", &self.off)] {
+        for (name, s) in [
+            ("on", &self.on),
+            ("off", &self.off),
+            ("on + viewer", &self.scope),
+        ] {
             t.row(vec![
                 name.into(),
                 s.cycles.to_string(),
@@ -208,6 +271,11 @@ impl PhysicsCost {
                     "{:.1} / {:.1}",
                     s.plant_step_p50_ns as f64 / 1e3,
                     s.plant_step_p99_ns as f64 / 1e3
+                ),
+                format!(
+                    "{:.2} / {:.2}",
+                    s.telemetry_publish_p50_ns as f64 / 1e3,
+                    s.telemetry_publish_p99_ns as f64 / 1e3
                 ),
                 format!("{} / {}", s.sched_fifo, s.cpu_dma_latency),
             ]);
@@ -228,10 +296,15 @@ impl PhysicsCost {
             (Ok(_), None) => "cyclictest printed no histogram.".into(),
             (Err(why), _) => why.clone(),
         };
+        let viewer = match &self.browser {
+            Ok(b) => format!("with the viewer (`--scope`) and headless {b} on its page"),
+            Err(why) => format!("with the viewer (`--scope`) alone ({why})"),
+        };
         format!(
-            "{}\nMisses with physics / without (per period): {:.2}×. {cyc}\n\nEvery miss by its cause (report.json → loop.misses_by_cause; docs/OUTPUTS.md):\n\n{}",
+            "{}\nMisses with physics / without (per period): {:.2}×; {viewer} / without: {:.2}×. {cyc}\n\nEvery miss by its cause (report.json → loop.misses_by_cause; docs/OUTPUTS.md):\n\n{}",
             t.render(),
             self.ratio(),
+            self.scope_ratio(),
             self.cause_table()
         )
     }
@@ -241,9 +314,14 @@ impl PhysicsCost {
             "period_us": PERIOD_US,
             "rounds": self.rounds,
             "seconds_per_variant_per_round": self.seconds,
-            "command": "maglev-plant run --period-us 100 --rt --dma-latency [--no-physics] --duration D --quiet --no-timeseries",
+            "command": "maglev-plant run --period-us 100 --rt --dma-latency [--no-physics | --scope --scope-port P] --duration D --quiet --no-timeseries",
             "physics_on": self.on,
             "physics_off": self.off,
+            "physics_on_viewer": self.scope,
+            "viewer_browser": match &self.browser {
+                Ok(b) => json!({"available": true, "browser": b}),
+                Err(why) => json!({"available": false, "note": why}),
+            },
             "cyclictest": match &self.cyclictest {
                 Ok(c) => json!({
                     "available": true,

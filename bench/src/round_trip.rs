@@ -47,6 +47,7 @@ pub fn variants() -> Vec<Variant> {
             period_us: PERIOD_US,
             waiting: "hybrid",
             rt: false,
+            scope_port: None,
         })
     };
     let rw = |transport, wait, pace| {
@@ -130,6 +131,10 @@ pub struct LoopCounts {
     /// The plant's per-period work inside the run, its largest p50 and max over the rounds (ns).
     pub plant_step_p50_ns: u64,
     pub plant_step_max_ns: u64,
+    /// Steps over 200 µs of wall time, and the loop thread's involuntary context switches
+    /// (preemptions), summed over the rounds.
+    pub plant_steps_over_200us: u64,
+    pub loop_thread_involuntary_switches: u64,
 }
 
 pub struct Merged {
@@ -189,6 +194,8 @@ pub fn measure(bins: &Bins, rounds: usize, seconds: f64, work: &Path) -> Result<
                     }
                     c.plant_step_p50_ns = c.plant_step_p50_ns.max(l.plant_step_ns.p50);
                     c.plant_step_max_ns = c.plant_step_max_ns.max(l.plant_step_ns.max);
+                    c.plant_steps_over_200us += l.plant_steps_over_200us;
+                    c.loop_thread_involuntary_switches += l.loop_thread.involuntary_switches;
                     m.rounds.push(Pcts::of(&run.round_trip));
                     m.total.add(&run.round_trip)?;
                     m.wakeup.add(&run.wakeup_late)?;

@@ -142,6 +142,9 @@ pub struct LoopReport {
     pub telemetry_published: u64,
     #[serde(default)]
     pub telemetry_failed: u64,
+    /// What publishing the telemetry costs the loop each period (loan, copy, send).
+    #[serde(default)]
+    pub telemetry_publish_ns: crate::latency::Percentiles,
     /// What the kernel counted for the plant's loop thread over the loop (page faults, context
     /// switches, CPU time): a step that took far longer than its work was preempted or faulted.
     #[serde(default)]

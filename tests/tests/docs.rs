@@ -488,6 +488,7 @@ fn outputs_md_states_the_misses_csv_the_code_writes() {
         "misses_by_cause",
         "unknown_stamps",
         "telemetry_published",
+        "telemetry_publish_ns",
         "telemetry_failed",
     ] {
         assert!(

@@ -403,8 +403,9 @@ pub struct RunArgs {
     #[arg(long)]
     pub no_pin: bool,
     /// Ask for SCHED_FIFO and locked memory (reports plainly if refused): for the plant, and for
-    /// the controller if it waits on events (a spinning SCHED_FIFO controller would be stopped by
-    /// the kernel's RT throttling 50 ms every second).
+    /// the controller unless it spins (`--controller-wait paced`, the default with --rt, or
+    /// `event`: a spinning SCHED_FIFO controller would be stopped by the kernel's RT throttling
+    /// 50 ms every second; docs/LATENCY.md).
     #[arg(long)]
     pub rt: bool,
     /// SCHED_FIFO priority with --rt.

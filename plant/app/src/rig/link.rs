@@ -227,10 +227,7 @@ impl<S: Service> PlantLink<S> {
     /// and `false` says so.
     #[inline]
     pub fn publish_telemetry(&self, t: &Telemetry) -> bool {
-        match self.telemetry.loan_uninit() {
-            Ok(slot) => slot.write_payload(*t).send().is_ok(),
-            Err(_) => false,
-        }
+        ipc::send(&self.telemetry, Channel::Telemetry, *t).is_ok()
     }
 
     /// Tells the controller the run is over.

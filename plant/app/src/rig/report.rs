@@ -71,6 +71,7 @@ pub fn table(r: &RunReport) -> String {
     s += &row("  controller → plant", &l.controller_to_plant_ns);
     s += &row("plant wake-up lateness", &l.wakeup_late_ns);
     s += &row("plant step + observe", &l.plant_step_ns);
+    s += &row("telemetry publish", &l.telemetry_publish_ns);
     let u = &l.loop_thread;
     s += &format!(
         "  loop thread: {} steps over 200 µs; {} involuntary switches (preempted), {} voluntary, {} minor page faults, {} major; CPU {:.3} s\n",

@@ -225,6 +225,8 @@ struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
     zero: Command,
     latency: LatencyRecorder<Status>,
     step_cost: hdrhistogram::Histogram<u64>,
+    /// What the loop's telemetry publishing costs it each period.
+    publish_cost: hdrhistogram::Histogram<u64>,
     schedule: Schedule,
     lp: LoopReport,
     status: Status,
@@ -284,6 +286,11 @@ pub fn run<S: Service, C: Clock, W: Write + Send + 'static>(
     )?;
     let ended = rig.run_periods()?;
     rig.finish(ended, &prepared)
+}
+
+/// A histogram of per-period costs, 1 ns to 10 s.
+fn cost_histogram() -> hdrhistogram::Histogram<u64> {
+    hdrhistogram::Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("valid bounds")
 }
 
 impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
@@ -375,8 +382,8 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             deadline_ns: prepared.deadline_ns,
             hold_periods: cfg.hold_ns / cfg.period_ns.max(1),
             schedule: Schedule::starting_at(start, cfg.period_ns),
-            step_cost: hdrhistogram::Histogram::<u64>::new_with_bounds(1, 10_000_000_000, 3)
-                .expect("valid bounds"),
+            step_cost: cost_histogram(),
+            publish_cost: cost_histogram(),
             zero: Command {
                 magnets: magnets as u32,
                 ..Command::default()
@@ -546,7 +553,12 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
     }
 
     fn publish_telemetry(&mut self) {
-        if self.link.publish_telemetry(&self.telemetry) {
+        let t0 = self.clock.now_ns();
+        let sent = self.link.publish_telemetry(&self.telemetry);
+        let _ = self
+            .publish_cost
+            .record(self.clock.now_ns().saturating_sub(t0).max(1));
+        if sent {
             self.lp.telemetry_published += 1;
         } else {
             self.lp.telemetry_failed += 1;
@@ -940,6 +952,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             status,
             schedule,
             step_cost,
+            publish_cost,
             observer,
             rows,
             sim,
@@ -973,6 +986,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         lp.controller_to_plant_ns = totals.percentiles(Metric::ControllerToPlant);
         lp.wakeup_late_ns = totals.percentiles(Metric::WakeupLate);
         lp.plant_step_ns = Percentiles::of(&step_cost);
+        lp.telemetry_publish_ns = Percentiles::of(&publish_cost);
         lp.plant_steps_over_200us = step_cost.count_between(200_001, u64::MAX);
         let summary = observer.finish(&sim);
         let csv = match rows {
