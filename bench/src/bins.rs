@@ -56,6 +56,18 @@ pub fn fresh_out(dir: &Path) -> std::io::Result<PathBuf> {
 /// Runs `cmd` to completion under a watchdog, its stderr into `log`; fails with the log's tail
 /// if it exits unsuccessfully.
 pub fn run_logged(cmd: &mut Command, name: &str, log: &Path, timeout: Duration) -> Result<()> {
+    run_logged_accepting(cmd, name, log, timeout, &[]).map(|_| ())
+}
+
+/// [`run_logged`], with the exit statuses in `verdicts` taken as results (a run's verdict, its
+/// report written), not failures; the status is returned.
+pub fn run_logged_accepting(
+    cmd: &mut Command,
+    name: &str,
+    log: &Path,
+    timeout: Duration,
+    verdicts: &[i32],
+) -> Result<i32> {
     let file =
         std::fs::File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
     cmd.stdout(std::process::Stdio::null())
@@ -63,13 +75,13 @@ pub fn run_logged(cmd: &mut Command, name: &str, log: &Path, timeout: Duration) 
         .stdin(std::process::Stdio::null());
     let mut child = Child::spawn(cmd, name)?;
     let status = child.wait_or_stop(timeout, maglev_plant_app::process::STOP_GRACE)?;
-    if !status.success() {
-        let text = std::fs::read_to_string(log).unwrap_or_default();
-        let tail: Vec<&str> = text.lines().rev().take(8).collect();
-        let tail: Vec<&str> = tail.into_iter().rev().collect();
-        bail!("{name} failed ({status}):\n{}", tail.join("\n"));
+    if let Some(code) = status.code().filter(|c| *c == 0 || verdicts.contains(c)) {
+        return Ok(code);
     }
-    Ok(())
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let tail: Vec<&str> = text.lines().rev().take(8).collect();
+    let tail: Vec<&str> = tail.into_iter().rev().collect();
+    bail!("{name} failed ({status}):\n{}", tail.join("\n"));
 }
 
 /// Sets `PR_SET_PDEATHSIG` so that this process dies with its parent (for the pong side).

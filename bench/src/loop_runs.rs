@@ -2,7 +2,7 @@
 //! `maglev-controller` itself: plant core 0, controller core 1), its `report.json` and its
 //! HdrHistogram interval log, whose intervals are merged across interleaved rounds.
 
-use crate::bins::{fresh_out, run_logged, Bins};
+use crate::bins::{fresh_out, run_logged_accepting, Bins};
 use anyhow::{bail, Context, Result};
 use base64::Engine;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
@@ -59,7 +59,18 @@ pub fn run(bins: &Bins, spec: &LoopSpec, duration_s: f64, dir: &Path) -> Result<
     }
     // Start-up (model, step budget, controller) plus the run, with a wide margin.
     let timeout = Duration::from_secs_f64(duration_s + 60.0);
-    run_logged(&mut cmd, "maglev-plant run", &log, timeout)?;
+    // A verdict (the car touched, the solver, the controller lost) is a result: the report is
+    // written and says so; the bench counts its misses like any other run's.
+    let code = run_logged_accepting(&mut cmd, "maglev-plant run", &log, timeout, &[3, 4, 5])?;
+    if code != 0 {
+        eprintln!(
+            "  (that run ended with exit status {code}: {})",
+            maglev_plant_app::ending::Ending::ALL
+                .iter()
+                .find(|e| i32::from(e.code()) == code)
+                .map_or("?", |e| e.meaning())
+        );
+    }
     read(dir)
 }
 

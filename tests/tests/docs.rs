@@ -497,3 +497,74 @@ fn outputs_md_states_the_misses_csv_the_code_writes() {
         );
     }
 }
+
+/// docs/LATENCY.md's evidence: each committed run's `report.json` rendered as the doc shows it.
+#[test]
+fn latency_md_tables_are_the_committed_runs_reports() {
+    let dir = root().join("docs/results/latency");
+    let report = |d: &str| -> serde_json::Value {
+        let text = std::fs::read_to_string(dir.join(d).join("report.json"))
+            .unwrap_or_else(|e| panic!("docs/results/latency/{d}/report.json: {e}"));
+        serde_json::from_str(&text).unwrap()
+    };
+    let us = |v: &serde_json::Value| v.as_f64().unwrap() / 1e3;
+    let causes = |l: &serde_json::Value| -> String {
+        let by = l["misses_by_cause"].as_object().unwrap();
+        let sum: u64 = by.values().map(|v| v.as_u64().unwrap()).sum();
+        assert_eq!(sum, l["deadline_misses"].as_u64().unwrap(), "every miss attributed");
+        let named: Vec<String> = by
+            .iter()
+            .filter(|(_, v)| v.as_u64() != Some(0))
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
+        if named.is_empty() {
+            "–".into()
+        } else {
+            named.join(", ")
+        }
+    };
+    let mut throttling = String::from(
+        "| run | controller waiting | cycles | deadline misses | by cause | round trip p50 / p99 µs |\n| --- | --- | --: | --: | --- | --: |\n",
+    );
+    for (d, waiting) in [
+        ("paced-10khz", "paced, SCHED_FIFO"),
+        ("spin-10khz", "spin, SCHED_OTHER"),
+    ] {
+        let l = &report(d)["loop"];
+        let (cycles, misses) = (
+            l["cycles"].as_u64().unwrap(),
+            l["deadline_misses"].as_u64().unwrap(),
+        );
+        throttling += &format!(
+            "| `{d}` | {waiting} | {cycles} | {misses} ({:.3} %) | {} | {:.1} / {:.1} |\n",
+            100.0 * misses as f64 / cycles as f64,
+            causes(l),
+            us(&l["round_trip_ns"]["p50"]),
+            us(&l["round_trip_ns"]["p99"]),
+        );
+    }
+    let l = &report("default-1khz")["loop"];
+    let t = &l["loop_thread"];
+    let one_khz = format!(
+        "| run | plant step p50 / p99 / max µs | steps over 200 µs | loop thread: preempted / slept / minor faults / CPU s | deadline misses by cause |\n| --- | --: | --: | --: | --- |\n| `default-1khz` | {:.1} / {:.1} / {:.1} | {} | {} / {} / {} / {:.2} | {} |\n",
+        us(&l["plant_step_ns"]["p50"]),
+        us(&l["plant_step_ns"]["p99"]),
+        us(&l["plant_step_ns"]["max"]),
+        l["plant_steps_over_200us"],
+        t["involuntary_switches"],
+        t["voluntary_switches"],
+        t["minor_faults"],
+        t["cpu_ns"].as_f64().unwrap() / 1e9,
+        causes(l),
+    );
+    let doc = std::fs::read_to_string(root().join("docs/LATENCY.md")).unwrap();
+    for (name, table) in [
+        ("latency throttling", throttling),
+        ("latency 1 kHz", one_khz),
+    ] {
+        assert!(
+            embedded(&doc, name) == table,
+            "docs/LATENCY.md's block {name} should be:\n{table}"
+        );
+    }
+}
