@@ -10,6 +10,10 @@
 //! - `throughput`: a study matrix in-process vs in lockstep over IPC;
 //! - `all` (the default): everything above.
 
+// A closed stdout or stderr drops a message instead of panicking (maglev_shared::rt).
+macro_rules! eprintln { ($($t:tt)*) => { maglev_shared::lossy_eprintln!($($t)*) } }
+macro_rules! println { ($($t:tt)*) => { maglev_shared::lossy_println!($($t)*) } }
+
 mod bins;
 mod harness;
 mod loop_runs;

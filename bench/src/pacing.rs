@@ -261,7 +261,7 @@ pub fn measure(
                 let log = work.join(format!("cyclictest-{}.log", rate.period_us));
                 match cyclictest(&bin, rate.period_us, cyclic_seconds, &log) {
                     Ok(c) => rate.cyclictest = Some(c),
-                    Err(e) => eprintln!("maglev-bench: {e:#}"),
+                    Err(e) => eprintln!("maglev-bench: {}", maglev_shared::units::error_message(e.as_ref())),
                 }
             }
             Ok(bin)

@@ -335,11 +335,13 @@ mod tests {
         let g = design(&mg1(), t, &WEIGHTS).unwrap();
         let plant = mg1().linear();
         let f = g.feedback();
-        assert!(sampled::max_abs(&plant, &f, t, 0.0, false) < 1.0);
+        assert!(sampled::max_abs(&plant, &f, t, 0.0, false).unwrap() < 1.0);
         // The pitch mode of MG-1 (ρ = 7.57) is lighter per magnet but still stable.
         let pitch = mg1().with_mass(3500.0 / 7.565).linear();
-        assert!(sampled::max_abs(&pitch, &f, t, 0.0, false) < 1.0);
-        let dm = sampled::delay_margin(&pitch, &f, t, false, 0.1).unwrap();
+        assert!(sampled::max_abs(&pitch, &f, t, 0.0, false).unwrap() < 1.0);
+        let dm = sampled::delay_margin(&pitch, &f, t, false, 0.1)
+            .unwrap()
+            .unwrap();
         assert!(dm > 1e-3, "pitch delay margin {dm}");
         // Signs: a gap that opens asks for more voltage; more flux for less.
         assert!(g.k_gap_v_per_m < 0.0 && g.k_flux_v_m_per_a > 0.0);

@@ -27,8 +27,12 @@
 //! [`StateSample`]: maglev_shared::messages::StateSample
 //! [`Command`]: maglev_shared::messages::Command
 
+// A closed stdout or stderr drops a message instead of panicking (maglev_shared::rt).
+macro_rules! eprintln { ($($t:tt)*) => { maglev_shared::lossy_eprintln!($($t)*) } }
+
 pub mod client;
 pub mod design;
+pub mod eigen;
 pub mod ems;
 pub mod law;
 pub mod lqr;

@@ -2,6 +2,9 @@
 //! run over iceoryx2 (docs/PROTOCOL.md), then answers every state sample with a command computed
 //! by the same control law the offline run uses.
 
+// A closed stdout or stderr drops a message instead of panicking (maglev_shared::rt).
+macro_rules! eprintln { ($($t:tt)*) => { maglev_shared::lossy_eprintln!($($t)*) } }
+
 use anyhow::Result;
 use clap::{Parser, ValueEnum};
 use maglev_controller::client::{self, ClientConfig, Outcome};
@@ -70,7 +73,10 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("maglev-controller: error: {e:#}");
+            eprintln!(
+                "maglev-controller: error: {}",
+                maglev_shared::units::error_message(e.as_ref())
+            );
             ExitCode::FAILURE
         }
     }

@@ -84,6 +84,8 @@ pub enum RiccatiError {
         "computed P does not stabilise the sampled closed loop: eigenvalue of modulus {max_abs}"
     )]
     NotStabilizingDiscrete { max_abs: f64 },
+    #[error("the closed loop's eigenvalues")]
+    Eigen(#[from] crate::eigen::EigenError),
 }
 
 /// Stabilising solution `P` (symmetric, `n × n`) of `A'P + PA − P B R⁻¹ B' P + Q = 0`,
@@ -155,8 +157,7 @@ pub fn solve_care(
         return Err(RiccatiError::Inaccurate { residual });
     }
     let closed = a - &s * &p;
-    let max_real_part = closed
-        .complex_eigenvalues()
+    let max_real_part = crate::eigen::eigenvalues(&closed)?
         .iter()
         .map(|z| z.re)
         .fold(f64::NEG_INFINITY, f64::max);
@@ -256,8 +257,7 @@ pub fn solve_dare(
                 return Err(RiccatiError::Inaccurate { residual });
             }
             let k = dare_gain(a, b, r, &p).ok_or(RiccatiError::RNotPositiveDefinite)?;
-            let max_abs = (a - b * k)
-                .complex_eigenvalues()
+            let max_abs = crate::eigen::eigenvalues(&(a - b * k))?
                 .iter()
                 .map(|z| z.norm())
                 .fold(0.0, f64::max);

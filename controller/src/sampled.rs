@@ -16,7 +16,15 @@
 //!
 //! and the loop's state grows by the k + 1 inputs in flight.
 
+use crate::eigen::{eigenvalues, EigenError};
 use nalgebra::{Complex, DMatrix, DVector};
+
+/// The most inputs in flight a delayed loop carries (its matrix grows by one row per period of
+/// delay): delays beyond this many periods are not analysed.
+pub const MAX_DELAY_PERIODS: usize = 200;
+
+/// Bisection steps at the most: 200 halvings take any bracket of doubles to adjacent values.
+const MAX_BISECTIONS: usize = 200;
 
 /// A continuous linear plant with one input.
 #[derive(Debug, Clone, PartialEq)]
@@ -93,26 +101,29 @@ pub fn closed_loop(p: &Plant, f: &Feedback, t: f64, delay: f64) -> DMatrix<f64> 
 }
 
 /// Eigenvalues of the sampled closed loop with `delay`, sorted by modulus.
-pub fn poles(p: &Plant, f: &Feedback, t: f64, delay: f64) -> Vec<Complex<f64>> {
-    let mut z: Vec<Complex<f64>> = closed_loop(p, f, t, delay)
-        .complex_eigenvalues()
-        .iter()
-        .copied()
-        .collect();
+pub fn poles(p: &Plant, f: &Feedback, t: f64, delay: f64) -> Result<Vec<Complex<f64>>, EigenError> {
+    let mut z = eigenvalues(&closed_loop(p, f, t, delay))?;
     z.sort_by(|a, b| a.norm().total_cmp(&b.norm()).then(a.im.total_cmp(&b.im)));
-    z
+    Ok(z)
 }
 
 /// Largest |z| of the loop, leaving out a neutral eigenvalue at exactly 1 if `neutral` (the
 /// paper's PI on γ floats at any gap: that mode is neither stable nor unstable).
 /// A loop whose matrix is not finite (absurd gains) counts as unstable (infinite).
-pub fn max_abs(p: &Plant, f: &Feedback, t: f64, delay: f64, neutral: bool) -> f64 {
+pub fn max_abs(
+    p: &Plant,
+    f: &Feedback,
+    t: f64,
+    delay: f64,
+    neutral: bool,
+) -> Result<f64, EigenError> {
     let m = closed_loop(p, f, t, delay);
     if m.iter().any(|x| !x.is_finite()) {
-        return f64::INFINITY;
+        return Ok(f64::INFINITY);
     }
-    poles(p, f, t, delay)
-        .iter()
+    let mut z = eigenvalues(&m)?;
+    z.sort_by(|a, b| a.norm().total_cmp(&b.norm()).then(a.im.total_cmp(&b.im)));
+    Ok(z.iter()
         .filter(|z| !(neutral && (*z - Complex::new(1.0, 0.0)).norm() < 1e-7))
         .map(|z| {
             if z.norm().is_nan() {
@@ -121,7 +132,7 @@ pub fn max_abs(p: &Plant, f: &Feedback, t: f64, delay: f64, neutral: bool) -> f6
                 z.norm()
             }
         })
-        .fold(0.0, f64::max)
+        .fold(0.0, f64::max))
 }
 
 /// The continuous-time equivalents `s = ln z / T` of the sampled poles.
@@ -134,7 +145,7 @@ pub fn as_continuous(z: &[Complex<f64>], t: f64) -> Vec<Complex<f64>> {
 
 /// Eigenvalues of the same gains acting continuously (no sampling, `ċ = c·x`): the design's
 /// continuous-time poles.
-pub fn continuous_poles(p: &Plant, f: &Feedback) -> Vec<Complex<f64>> {
+pub fn continuous_poles(p: &Plant, f: &Feedback) -> Result<Vec<Complex<f64>>, EigenError> {
     let n = p.a.nrows();
     let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
     m.view_mut((0, 0), (n, n)).copy_from(&p.a);
@@ -145,57 +156,93 @@ pub fn continuous_poles(p: &Plant, f: &Feedback) -> Vec<Complex<f64>> {
         m[(i, n)] = -p.b[i] * f.kc;
         m[(n, i)] = f.c[i];
     }
-    let mut s: Vec<Complex<f64>> = m.complex_eigenvalues().iter().copied().collect();
+    let mut s = eigenvalues(&m)?;
     s.sort_by(|a, b| a.norm().total_cmp(&b.norm()).then(a.im.total_cmp(&b.im)));
-    s
+    Ok(s)
 }
 
 /// The first point where `unstable(x)` turns true on (lo, hi], found by a scan of `steps` then
-/// bisection to a relative `tol`; `None` if it never does.
+/// bisection to a relative `tol` (or until the bracket is two adjacent doubles); `None` if it
+/// never does.
 fn first_crossing(
     lo: f64,
     hi: f64,
     steps: usize,
     tol: f64,
-    unstable: impl Fn(f64) -> bool,
-) -> Option<f64> {
+    unstable: impl Fn(f64) -> Result<bool, EigenError>,
+) -> Result<Option<f64>, EigenError> {
     let mut prev = lo;
     for i in 1..=steps {
         let x = lo + (hi - lo) * i as f64 / steps as f64;
-        if unstable(x) {
-            let (mut a, mut b) = (prev, x);
-            while b - a > tol * b.max(1e-12) {
-                let mid = 0.5 * (a + b);
-                if unstable(mid) {
-                    b = mid;
-                } else {
-                    a = mid;
-                }
-            }
-            return Some(a);
+        if unstable(x)? {
+            return Ok(Some(bisect(prev, x, tol, |m| unstable(m).map(|u| !u))?));
         }
         prev = x;
     }
-    None
+    Ok(None)
+}
+
+/// Bisects `[good, bad]` (where `ok(good)` holds and `ok(bad)` does not) to a relative `tol`,
+/// or until the bracket can shrink no further in doubles, or [`MAX_BISECTIONS`] steps: the
+/// last `good`.
+pub fn bisect<E>(
+    mut good: f64,
+    mut bad: f64,
+    tol: f64,
+    ok: impl Fn(f64) -> Result<bool, E>,
+) -> Result<f64, E> {
+    for _ in 0..MAX_BISECTIONS {
+        if (bad - good).abs() <= tol * bad.abs().max(good.abs()).max(1e-12) {
+            break;
+        }
+        let mid = 0.5 * (good + bad);
+        if mid == good || mid == bad {
+            break;
+        }
+        if ok(mid)? {
+            good = mid;
+        } else {
+            bad = mid;
+        }
+    }
+    Ok(good)
 }
 
 /// The largest added transport delay with every sampled pole inside the unit circle (s), to a
-/// relative 1e-4; `None` if still stable at `limit_s`.
-pub fn delay_margin(p: &Plant, f: &Feedback, t: f64, neutral: bool, limit_s: f64) -> Option<f64> {
-    if max_abs(p, f, t, 0.0, neutral) >= 1.0 {
-        return Some(0.0);
+/// relative 1e-4; `None` if still stable at `limit_s` or at [`MAX_DELAY_PERIODS`] periods,
+/// whichever is shorter ([`delay_limit`]).
+pub fn delay_margin(
+    p: &Plant,
+    f: &Feedback,
+    t: f64,
+    neutral: bool,
+    limit_s: f64,
+) -> Result<Option<f64>, EigenError> {
+    if max_abs(p, f, t, 0.0, neutral)? >= 1.0 {
+        return Ok(Some(0.0));
     }
+    let limit_s = delay_limit(t, limit_s);
     let steps = ((limit_s / t) * 8.0).ceil() as usize;
     first_crossing(0.0, limit_s, steps, 1e-4, |d| {
-        max_abs(p, f, t, d, neutral) >= 1.0
+        Ok(max_abs(p, f, t, d, neutral)? >= 1.0)
     })
+}
+
+/// The longest delay [`delay_margin`] looks at for period `t` and a limit `limit_s` (s).
+pub fn delay_limit(t: f64, limit_s: f64) -> f64 {
+    limit_s.min(MAX_DELAY_PERIODS as f64 * t)
 }
 
 /// The longest period at which the loop with these gains is still stable (s), searched from
 /// `t_design` up to `t_design · 100`; `None` if stable throughout.
-pub fn period_limit(p: &Plant, f: &Feedback, t_design: f64, neutral: bool) -> Option<f64> {
+pub fn period_limit(
+    p: &Plant,
+    f: &Feedback,
+    t_design: f64,
+    neutral: bool,
+) -> Result<Option<f64>, EigenError> {
     first_crossing(t_design, 100.0 * t_design, 2000, 1e-5, |t| {
-        max_abs(p, f, t, 0.0, neutral) >= 1.0
+        Ok(max_abs(p, f, t, 0.0, neutral)? >= 1.0)
     })
 }
 
@@ -285,12 +332,12 @@ mod tests {
     fn an_integrator_under_proportional_feedback_has_its_textbook_poles_and_margins() {
         let (p, f) = integrator(100.0);
         let t = 1e-3;
-        let z = poles(&p, &f, t, 0.0);
+        let z = poles(&p, &f, t, 0.0).unwrap();
         assert!(z
             .iter()
             .any(|z| (z.re - 0.9).abs() < 1e-12 && z.im.abs() < 1e-12));
         // One period of delay: z² − z + 0.1 = 0 ⇒ z = (1 ± √0.6)/2.
-        let z1 = poles(&p, &f, t, t);
+        let z1 = poles(&p, &f, t, t).unwrap();
         let expected = (1.0 + 0.6f64.sqrt()) / 2.0;
         assert!(
             z1.iter().any(|z| (z.norm() - expected).abs() < 1e-9),
@@ -298,7 +345,7 @@ mod tests {
         );
         // Continuous: the loop 100/s has a 90° phase margin at 100 rad/s, so the delay margin
         // is π/2 / 100 = 15.7 ms; sampling (ZOH, ~T/2) takes about half a period off.
-        let dm = delay_margin(&p, &f, t, true, 0.1).unwrap();
+        let dm = delay_margin(&p, &f, t, true, 0.1).unwrap().unwrap();
         assert!(
             (dm - (std::f64::consts::FRAC_PI_2 / 100.0 - 0.5e-3)).abs() < 0.3e-3,
             "{dm}"
@@ -309,7 +356,7 @@ mod tests {
             "{w} {pm}"
         );
         // Fixed gain k: the sampled loop is stable while |1 − kT| < 1, i.e. T < 2/k = 20 ms.
-        let limit = period_limit(&p, &f, t, true).unwrap();
+        let limit = period_limit(&p, &f, t, true).unwrap().unwrap();
         assert!((limit - 0.02).abs() < 1e-6, "{limit}");
     }
 
@@ -325,7 +372,7 @@ mod tests {
             let expected = ((Complex::new(b, 0.0) + disc) / 2.0)
                 .norm()
                 .max(((Complex::new(b, 0.0) - disc) / 2.0).norm());
-            let got = max_abs(&p, &f, t, tau, true);
+            let got = max_abs(&p, &f, t, tau, true).unwrap();
             assert!(
                 (got - expected).abs() < 1e-9,
                 "τ = {tau}: {got} vs {expected}"

@@ -12,6 +12,7 @@
 //! (the constant term `R0 γ0 · 2κ0γ0K/M0 = 2 R0 g` is the same for every K). Routh: stable iff
 //! `(Kp + R0 h_z0)·Ki > 2 R0 g Γ0`.
 
+use crate::eigen::{eigenvalues, EigenError};
 use nalgebra::{Complex, DMatrix};
 
 /// Roots of `Γ0 s³ + (Kp + R0 h_z0) s² + Ki s + 2 R0 g`. `Γ0 = 0` is the paper's negligible-lag
@@ -23,7 +24,7 @@ pub fn vertical_loop_poles(
     r0: f64,
     h_z0: f64,
     g: f64,
-) -> Vec<Complex<f64>> {
+) -> Result<Vec<Complex<f64>>, EigenError> {
     polynomial_roots(&[gamma0, kp + r0 * h_z0, ki, 2.0 * r0 * g])
 }
 
@@ -44,9 +45,9 @@ pub fn sampled_vertical_loop_poles(
     h_z0: f64,
     g: f64,
     period_s: f64,
-) -> Vec<Complex<f64>> {
+) -> Result<Vec<Complex<f64>>, EigenError> {
     if !(gamma0 > 0.0 && period_s > 0.0) {
-        return Vec::new();
+        return Ok(Vec::new());
     }
     // States y = γ0·u, q = γ0·u̇, δγ (γ0 cancels): ẏ = q, q̇ = 2g·δγ,
     // Γ0·δγ̇ = δV − R0 h_z0 δγ − R0 y. Input δV, held over the period.
@@ -70,9 +71,9 @@ pub fn sampled_vertical_loop_poles(
     }
     m[(3, 2)] = -period_s;
     m[(3, 3)] = 1.0;
-    let mut z: Vec<Complex<f64>> = m.complex_eigenvalues().iter().copied().collect();
+    let mut z = eigenvalues(&m)?;
     z.sort_by(|a, b| a.norm().total_cmp(&b.norm()).then(a.im.total_cmp(&b.im)));
-    z
+    Ok(z)
 }
 
 /// How much stiffer the pitch loop is than the heave loop: ρ = M0·Σd_k² / (K·I_T). The rigid
@@ -85,15 +86,15 @@ pub fn pitch_ratio(v: &maglev_shared::params::VehicleParams) -> f64 {
 
 /// Roots of `c[0] sⁿ + c[1] sⁿ⁻¹ + … + c[n]` as the eigenvalues of the companion matrix.
 /// Leading zero coefficients lower the degree; an all-zero or constant polynomial has no roots.
-pub fn polynomial_roots(coeffs: &[f64]) -> Vec<Complex<f64>> {
+pub fn polynomial_roots(coeffs: &[f64]) -> Result<Vec<Complex<f64>>, EigenError> {
     let first = match coeffs.iter().position(|&c| c != 0.0) {
         Some(i) => i,
-        None => return Vec::new(),
+        None => return Ok(Vec::new()),
     };
     let c = &coeffs[first..];
     let n = c.len() - 1;
     if n == 0 {
-        return Vec::new();
+        return Ok(Vec::new());
     }
     // Companion matrix: ones on the subdiagonal, −c[n−j]/c[0] in the last column.
     let mut m = DMatrix::<f64>::zeros(n, n);
@@ -103,10 +104,10 @@ pub fn polynomial_roots(coeffs: &[f64]) -> Vec<Complex<f64>> {
     for i in 0..n {
         m[(i, n - 1)] = -c[n - i] / c[0];
     }
-    let mut roots: Vec<Complex<f64>> = m.complex_eigenvalues().iter().copied().collect();
+    let mut roots = eigenvalues(&m)?;
     // Stable order for printing: by real part, then imaginary part.
     roots.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
-    roots
+    Ok(roots)
 }
 
 #[cfg(test)]
@@ -167,7 +168,7 @@ mod tests {
             let v = VehicleParams::preset(preset);
             for (mode, ratio) in [("heave", 1.0), ("pitch", pitch_ratio(&v))] {
                 let g = G * ratio;
-                let poles = vertical_loop_poles(DEFAULT_GAMMA0_HM, c.kp, c.ki, R0, HZ0, g);
+                let poles = vertical_loop_poles(DEFAULT_GAMMA0_HM, c.kp, c.ki, R0, HZ0, g).unwrap();
                 show(
                     &format!(
                         "{} {mode} (ρ = {ratio:.2}) Kp {} Ki {} Γ0 {DEFAULT_GAMMA0_HM}",
@@ -197,7 +198,7 @@ mod tests {
         for preset in [VehiclePreset::Mg1, VehiclePreset::Mg2] {
             let c = ControlParams::preset(preset, GainSet::Paper);
             let gamma0 = 2.0 * VehicleParams::preset(preset).kappa0();
-            let poles = vertical_loop_poles(gamma0, c.kp, c.ki, R0, HZ0, G);
+            let poles = vertical_loop_poles(gamma0, c.kp, c.ki, R0, HZ0, G).unwrap();
             show(&format!("{} Γ0 = 2κ0 = {gamma0:.4}", preset.name()), &poles);
             assert!(max_re(&poles) > 0.0, "{poles:?}");
             let p = poles.iter().find(|p| p.re > 0.0 && p.im > 0.0).unwrap();
@@ -209,7 +210,7 @@ mod tests {
             &growing.join(", "),
         );
         let c = ControlParams::preset(VehiclePreset::Mg1, GainSet::Paper);
-        let poles = vertical_loop_poles(0.0439, c.kp, c.ki, R0, HZ0, G);
+        let poles = vertical_loop_poles(0.0439, c.kp, c.ki, R0, HZ0, G).unwrap();
         let growing = poles.iter().find(|p| p.re > 0.0).unwrap();
         // MODEL-NOTES: a growing oscillation of period ≈ 0.95 s.
         assert!((TAU / growing.im.abs() - 0.95).abs() < 0.02, "{growing}");
@@ -225,15 +226,15 @@ mod tests {
             "Routh boundary",
             &format!("{critical:.4e} H·m"),
         );
-        let below = vertical_loop_poles(critical * 0.99, c.kp, c.ki, R0, HZ0, G);
-        let above = vertical_loop_poles(critical * 1.01, c.kp, c.ki, R0, HZ0, G);
+        let below = vertical_loop_poles(critical * 0.99, c.kp, c.ki, R0, HZ0, G).unwrap();
+        let above = vertical_loop_poles(critical * 1.01, c.kp, c.ki, R0, HZ0, G).unwrap();
         assert!(max_re(&below) < 0.0 && max_re(&above) > 0.0);
     }
 
     #[test]
     fn negligible_lag_reproduces_the_critical_period() {
         // Γ0 → 0, Ki = 0, Kp = K_cr = 0.2: (Kp + R0 h_z0) s² + 2 R0 g = 0, period 0.666 s.
-        let poles = vertical_loop_poles(0.0, 0.2, 0.0, R0, HZ0, G);
+        let poles = vertical_loop_poles(0.0, 0.2, 0.0, R0, HZ0, G).unwrap();
         show("Γ0 = 0, Ki = 0, Kp = 0.2", &poles);
         assert_eq!(poles.len(), 2);
         for p in &poles {
@@ -247,12 +248,12 @@ mod tests {
             &format!("±{w:.4}i, {:.4} s", TAU / w),
         );
         // The limit is continuous: a tiny Γ0 adds a fast real root and barely moves the pair.
-        let poles = vertical_loop_poles(1e-8, 0.2, 0.0, R0, HZ0, G);
+        let poles = vertical_loop_poles(1e-8, 0.2, 0.0, R0, HZ0, G).unwrap();
         show("Γ0 = 1e-8, Ki = 0, Kp = 0.2", &poles);
         let pair = poles.iter().find(|p| p.im > 0.0).unwrap();
         assert!((TAU / pair.im - 0.666).abs() < 5e-4);
         // With Table 3's gains and Γ0 = 0: stable, lightly damped (ζ ≈ 0.05, T ≈ 0.55 s).
-        let poles = vertical_loop_poles(0.0, 0.130, 0.166, R0, HZ0, G);
+        let poles = vertical_loop_poles(0.0, 0.130, 0.166, R0, HZ0, G).unwrap();
         show("Γ0 = 0, Table 3 MG-1", &poles);
         let pair = poles.iter().find(|p| p.im > 0.0).unwrap();
         let zeta = -pair.re / pair.norm();
@@ -268,7 +269,8 @@ mod tests {
                 let g = G * ratio;
                 for t in [1e-4, 1e-3] {
                     let z =
-                        sampled_vertical_loop_poles(DEFAULT_GAMMA0_HM, c.kp, c.ki, R0, HZ0, g, t);
+                        sampled_vertical_loop_poles(DEFAULT_GAMMA0_HM, c.kp, c.ki, R0, HZ0, g, t)
+                            .unwrap();
                     let s: Vec<Complex<f64>> = z[..3].iter().map(|z| z.ln() / t).collect();
                     show(
                         &format!("{} {mode} sampled at {t} s, s = ln z / T", preset.name()),
@@ -282,7 +284,8 @@ mod tests {
                 }
                 // The paper's 5 ms step is too coarse for a PI on a coil this fast.
                 let z =
-                    sampled_vertical_loop_poles(DEFAULT_GAMMA0_HM, c.kp, c.ki, R0, HZ0, g, 5e-3);
+                    sampled_vertical_loop_poles(DEFAULT_GAMMA0_HM, c.kp, c.ki, R0, HZ0, g, 5e-3)
+                        .unwrap();
                 assert!(
                     z.iter().any(|z| z.norm() > 1.0 + 1e-6),
                     "{mode} at 5 ms: {z:?}"
@@ -290,17 +293,18 @@ mod tests {
                 // A fine period reproduces the continuous poles.
                 let fine = 1e-6;
                 let z =
-                    sampled_vertical_loop_poles(DEFAULT_GAMMA0_HM, c.kp, c.ki, R0, HZ0, g, fine);
+                    sampled_vertical_loop_poles(DEFAULT_GAMMA0_HM, c.kp, c.ki, R0, HZ0, g, fine)
+                        .unwrap();
                 let mut s: Vec<Complex<f64>> = z[..3].iter().map(|z| z.ln() / fine).collect();
                 s.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
-                let p = vertical_loop_poles(DEFAULT_GAMMA0_HM, c.kp, c.ki, R0, HZ0, g);
+                let p = vertical_loop_poles(DEFAULT_GAMMA0_HM, c.kp, c.ki, R0, HZ0, g).unwrap();
                 for (a, b) in s.iter().zip(&p) {
                     assert!((a - b).norm() < 1e-3 * b.norm(), "{a} vs {b}");
                 }
             }
         }
         // The physical Γ0 is unstable sampled too.
-        let z = sampled_vertical_loop_poles(0.0439, 0.130, 0.166, R0, HZ0, G, 0.001);
+        let z = sampled_vertical_loop_poles(0.0439, 0.130, 0.166, R0, HZ0, G, 0.001).unwrap();
         assert!(z.iter().any(|z| z.norm() > 1.0 + 1e-6));
     }
 
@@ -339,11 +343,11 @@ mod tests {
         }
 
         fn poles(&self, gamma0: f64, rho: f64) -> Vec<Complex<f64>> {
-            vertical_loop_poles(gamma0, self.kp, self.ki, R0, HZ0, G * rho)
+            vertical_loop_poles(gamma0, self.kp, self.ki, R0, HZ0, G * rho).unwrap()
         }
 
         fn sampled(&self, gamma0: f64, rho: f64, t: f64) -> Vec<Complex<f64>> {
-            sampled_vertical_loop_poles(gamma0, self.kp, self.ki, R0, HZ0, G * rho, t)
+            sampled_vertical_loop_poles(gamma0, self.kp, self.ki, R0, HZ0, G * rho, t).unwrap()
         }
 
         /// The largest |z| of both loops but the neutral z = 1.
@@ -743,12 +747,12 @@ mod tests {
 
     #[test]
     fn polynomial_roots_edge_cases() {
-        assert!(polynomial_roots(&[0.0, 0.0]).is_empty());
-        assert!(polynomial_roots(&[3.0]).is_empty());
-        let r = polynomial_roots(&[2.0, -6.0]);
+        assert!(polynomial_roots(&[0.0, 0.0]).unwrap().is_empty());
+        assert!(polynomial_roots(&[3.0]).unwrap().is_empty());
+        let r = polynomial_roots(&[2.0, -6.0]).unwrap();
         assert_eq!(r.len(), 1);
         assert!((r[0].re - 3.0).abs() < 1e-15);
-        let r = polynomial_roots(&[1.0, -6.0, 11.0, -6.0]);
+        let r = polynomial_roots(&[1.0, -6.0, 11.0, -6.0]).unwrap();
         for (root, exact) in r.iter().zip([1.0, 2.0, 3.0]) {
             assert!((root.re - exact).abs() < 1e-12 && root.im.abs() < 1e-12);
         }

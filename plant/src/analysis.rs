@@ -10,6 +10,7 @@
 
 use crate::model::Model;
 use maglev_controller::design::ems_gains;
+use maglev_controller::eigen::EigenError;
 use maglev_controller::sampled::{self, Feedback, Plant};
 use maglev_shared::params::{ModelKind, GRAVITY_M_PER_S2};
 use nalgebra::{Complex, DMatrix, DVector};
@@ -64,12 +65,12 @@ impl LevitationLoop {
     }
 
     /// Sampled poles z at `period_s` with an added transport delay.
-    pub fn poles(&self, period_s: f64, delay_s: f64) -> Vec<Complex<f64>> {
+    pub fn poles(&self, period_s: f64, delay_s: f64) -> Result<Vec<Complex<f64>>, EigenError> {
         sampled::poles(&self.plant, &self.feedback(period_s), period_s, delay_s)
     }
 
     /// Largest |z| (but a neutral mode) at `period_s` with an added delay.
-    pub fn max_abs(&self, period_s: f64, delay_s: f64) -> f64 {
+    pub fn max_abs(&self, period_s: f64, delay_s: f64) -> Result<f64, EigenError> {
         sampled::max_abs(
             &self.plant,
             &self.feedback(period_s),
@@ -81,24 +82,28 @@ impl LevitationLoop {
 
     /// The sampled poles that matter: without the inputs in flight (z = 0, found within 1e-6)
     /// and the neutral mode.
-    pub fn significant_poles(&self, period_s: f64) -> Vec<Complex<f64>> {
-        self.poles(period_s, 0.0)
+    pub fn significant_poles(&self, period_s: f64) -> Result<Vec<Complex<f64>>, EigenError> {
+        Ok(self
+            .poles(period_s, 0.0)?
             .into_iter()
             .filter(|z| z.norm() > 1e-6)
             .filter(|z| !(self.neutral && (*z - Complex::new(1.0, 0.0)).norm() < 1e-7))
-            .collect()
+            .collect())
     }
 
     /// The poles of the gains acting continuously.
-    pub fn continuous_poles(&self, period_s: f64) -> Vec<Complex<f64>> {
-        sampled::continuous_poles(&self.plant, &self.feedback(period_s))
-            .into_iter()
-            .filter(|s| !(self.neutral && s.norm() < 1e-9))
-            .collect()
+    pub fn continuous_poles(&self, period_s: f64) -> Result<Vec<Complex<f64>>, EigenError> {
+        Ok(
+            sampled::continuous_poles(&self.plant, &self.feedback(period_s))?
+                .into_iter()
+                .filter(|s| !(self.neutral && s.norm() < 1e-9))
+                .collect(),
+        )
     }
 
-    /// The largest added delay the loop stays stable with at `period_s` (s), up to 1 s.
-    pub fn delay_margin(&self, period_s: f64) -> Option<f64> {
+    /// The largest added delay the loop stays stable with at `period_s` (s), up to 1 s (or
+    /// [`sampled::MAX_DELAY_PERIODS`] periods).
+    pub fn delay_margin(&self, period_s: f64) -> Result<Option<f64>, EigenError> {
         sampled::delay_margin(
             &self.plant,
             &self.feedback(period_s),
@@ -109,30 +114,21 @@ impl LevitationLoop {
     }
 
     /// The longest period the loop stays stable at with its gains (s).
-    pub fn period_limit(&self, period_s: f64) -> Option<f64> {
+    pub fn period_limit(&self, period_s: f64) -> Result<Option<f64>, EigenError> {
         match &self.gains {
             Gains::Fixed(f) => sampled::period_limit(&self.plant, f, period_s, self.neutral),
             Gains::Pi { .. } => {
                 // The PI's discrete gains follow the period: scan with them.
-                let unstable = |t: f64| self.max_abs(t, 0.0) >= 1.0;
+                let stable = |t: f64| Ok(self.max_abs(t, 0.0)? < 1.0);
                 let mut lo = period_s;
                 for i in 1..=2000 {
                     let t = period_s * (1.0 + 0.01 * i as f64);
-                    if unstable(t) {
-                        let mut hi = t;
-                        while hi - lo > 1e-6 * hi {
-                            let mid = 0.5 * (lo + hi);
-                            if unstable(mid) {
-                                hi = mid;
-                            } else {
-                                lo = mid;
-                            }
-                        }
-                        return Some(lo);
+                    if !stable(t)? {
+                        return sampled::bisect(lo, t, 1e-6, stable).map(Some);
                     }
                     lo = t;
                 }
-                None
+                Ok(None)
             }
         }
     }
@@ -155,76 +151,97 @@ pub struct Instability {
 }
 
 /// The first levitation loop of `model` that is unstable at its own period, if any.
-pub fn instability(model: &Model) -> Option<Instability> {
+/// An error if the loops' eigenvalues cannot be computed (a matrix of absurd scale).
+pub fn instability(model: &Model) -> Result<Option<Instability>, EigenError> {
     let t = model.dt_s;
     let loops = levitation_loops(model);
-    let bad = loops.iter().find(|l| l.max_abs(t, 0.0) >= 1.0)?;
+    let mut bad = None;
+    for l in &loops {
+        if l.max_abs(t, 0.0)? >= 1.0 {
+            bad = Some(l);
+            break;
+        }
+    }
+    let Some(bad) = bad else {
+        return Ok(None);
+    };
+    // A matrix too wild for its poles still names the unstable loop.
     let pole = bad
         .significant_poles(t)
+        .unwrap_or_default()
         .into_iter()
         .filter(|z| z.norm().is_finite())
         .max_by(|a, b| a.norm().total_cmp(&b.norm()))
         .filter(|z| z.norm() >= 1.0);
     let longest_period_s = match model.scenario.model {
-        ModelKind::Paper => min_period_limit(&loops, t),
-        ModelKind::Ems => ems_design_limit(model),
+        ModelKind::Paper => min_period_limit(&loops, t)?,
+        ModelKind::Ems => ems_design_limit(model)?,
     };
-    Some(Instability {
+    Ok(Some(Instability {
         mode: bad.mode,
         pole,
         longest_period_s,
-    })
+    }))
 }
 
-fn min_period_limit(loops: &[LevitationLoop], t: f64) -> Option<f64> {
+fn min_period_limit(loops: &[LevitationLoop], t: f64) -> Result<Option<f64>, EigenError> {
     // Scan down from the period for a stable one, then take the loops' limits from there.
     let mut start = t;
-    while loops.iter().any(|l| l.max_abs(start, 0.0) >= 1.0) {
+    loop {
+        let mut stable = true;
+        for l in loops {
+            stable &= l.max_abs(start, 0.0)? < 1.0;
+        }
+        if stable {
+            break;
+        }
         start *= 0.9;
         if start < 1e-7 {
-            return None;
+            return Ok(None);
         }
     }
-    loops
-        .iter()
-        .filter_map(|l| l.period_limit(start))
-        .min_by(f64::total_cmp)
+    let mut limit: Option<f64> = None;
+    for l in loops {
+        if let Some(p) = l.period_limit(start)? {
+            limit = Some(limit.map_or(p, |q| q.min(p)));
+        }
+    }
+    Ok(limit)
 }
 
 /// The longest period at which the EMS per-magnet design, redone at that period, stabilises
 /// both the heave and the pitch loop of the car (s); `None` past 0.2 s or if none is stable.
-pub fn ems_design_limit(model: &Model) -> Option<f64> {
-    let stable_at = |t: f64| -> bool {
+pub fn ems_design_limit(model: &Model) -> Result<Option<f64>, EigenError> {
+    let stable_at = |t: f64| -> Result<bool, EigenError> {
         let mut scenario = model.scenario.clone();
         scenario.dt_s = t;
         scenario.design_period_s = None;
         scenario.duration_s = Some(t);
         scenario.seismic = false;
         scenario.irregularity = false;
-        Model::build(&scenario)
-            .is_ok_and(|m| levitation_loops(&m).iter().all(|l| l.max_abs(t, 0.0) < 1.0))
+        let Ok(m) = Model::build(&scenario) else {
+            return Ok(false);
+        };
+        for l in levitation_loops(&m) {
+            if l.max_abs(t, 0.0)? >= 1.0 {
+                return Ok(false);
+            }
+        }
+        Ok(true)
     };
     let mut lo = 1e-5;
-    if !stable_at(lo) {
-        return None;
+    if !stable_at(lo)? {
+        return Ok(None);
     }
     let mut hi = lo;
-    while stable_at(hi) {
+    while stable_at(hi)? {
         lo = hi;
         hi *= 1.25;
         if hi > 0.2 {
-            return None;
+            return Ok(None);
         }
     }
-    while hi - lo > 1e-4 * hi {
-        let mid = 0.5 * (lo + hi);
-        if stable_at(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    Some(lo)
+    sampled::bisect(lo, hi, 1e-4, stable_at).map(Some)
 }
 
 /// ρ = M0 Σd_k² / (K I_T): how much lighter the pitch mode is per magnet than heave.
@@ -317,8 +334,9 @@ mod tests {
                 v.gap_z0_m,
                 GRAVITY_M_PER_S2 * ratio,
                 1e-3,
-            );
-            let ours = l.significant_poles(1e-3);
+            )
+            .unwrap();
+            let ours = l.significant_poles(1e-3).unwrap();
             for z in reference
                 .iter()
                 .filter(|z| (*z - Complex::new(1.0, 0.0)).norm() > 1e-7)
@@ -334,7 +352,7 @@ mod tests {
         // is 1.202 ms.
         let limit = loops
             .iter()
-            .filter_map(|l| l.period_limit(1e-3))
+            .filter_map(|l| l.period_limit(1e-3).unwrap())
             .fold(f64::INFINITY, f64::min);
         assert!((1.202e-3..1.205e-3).contains(&limit), "{limit}");
     }
@@ -342,18 +360,20 @@ mod tests {
     #[test]
     fn the_longest_ems_design_period_is_where_pitch_goes_unstable() {
         let m = model(ModelKind::Ems, VehicleKind::Mg2);
-        let limit = ems_design_limit(&m).unwrap();
+        let limit = ems_design_limit(&m).unwrap().unwrap();
         assert!((2e-3..4e-3).contains(&limit), "{limit}");
         let beyond = Model::build(&Scenario {
             dt_s: 1.1 * limit,
             ..m.scenario.clone()
         })
         .unwrap();
-        let bad = instability(&beyond).expect("unstable past the limit");
+        let bad = instability(&beyond)
+            .unwrap()
+            .expect("unstable past the limit");
         assert_eq!(bad.mode, Mode::Pitch);
         assert!(bad.pole.unwrap().norm() > 1.0);
         assert!((bad.longest_period_s.unwrap() - limit).abs() < 1e-3 * limit);
-        assert!(instability(&m).is_none());
+        assert!(instability(&m).unwrap().is_none());
     }
 
     #[test]
@@ -365,7 +385,9 @@ mod tests {
             ..Scenario::default()
         })
         .unwrap();
-        let bad = instability(&m).expect("K_p = 10 is unstable at 1 ms");
+        let bad = instability(&m)
+            .unwrap()
+            .expect("K_p = 10 is unstable at 1 ms");
         assert!(bad.pole.unwrap().norm() > 1.0, "{bad:?}");
         let at_5ms = Model::build(&Scenario {
             dt_s: 5e-3,
@@ -374,7 +396,9 @@ mod tests {
             ..Scenario::default()
         })
         .unwrap();
-        let bad = instability(&at_5ms).expect("the paper's gains at 5 ms");
+        let bad = instability(&at_5ms)
+            .unwrap()
+            .expect("the paper's gains at 5 ms");
         assert!(
             (1.19e-3..1.21e-3).contains(&bad.longest_period_s.unwrap()),
             "{bad:?}"
@@ -386,9 +410,13 @@ mod tests {
         for vehicle in [VehicleKind::Mg1, VehicleKind::Mg2] {
             let m = model(ModelKind::Ems, vehicle);
             for l in levitation_loops(&m) {
-                assert!(l.max_abs(1e-3, 0.0) < 1.0, "{vehicle:?} {:?}", l.mode);
                 assert!(
-                    l.delay_margin(1e-3).unwrap() > 1e-3,
+                    l.max_abs(1e-3, 0.0).unwrap() < 1.0,
+                    "{vehicle:?} {:?}",
+                    l.mode
+                );
+                assert!(
+                    l.delay_margin(1e-3).unwrap().unwrap() > 1e-3,
                     "{vehicle:?} {:?}",
                     l.mode
                 );

@@ -172,6 +172,7 @@ fn identified_poles(model: &Model) -> Vec<Complex<f64>> {
     let b = DVector::from_fn(rows, |r, _| e[r + 4]);
     let coef = a.svd(true, true).solve(&b, 1e-30).unwrap();
     maglev_controller::stability::polynomial_roots(&[1.0, -coef[0], -coef[1], -coef[2], -coef[3]])
+        .unwrap()
 }
 
 #[test]
@@ -184,7 +185,7 @@ fn the_sampled_closed_loop_of_one_magnet_has_its_designed_poles() {
             .into_iter()
             .find(|l| l.mode == Mode::Heave)
             .unwrap();
-        let designed = heave.significant_poles(t);
+        let designed = heave.significant_poles(t).unwrap();
         let found = identified_poles(&model);
         let s = |z: &Complex<f64>| z.ln() / t;
         for z in &designed {
@@ -427,7 +428,7 @@ fn stiffer_designs_keep_mg2_closer_to_its_gap_but_cut_its_pitch_delay_margin() {
         let margin = levitation_loops(&model)
             .into_iter()
             .find(|l| l.mode == Mode::Pitch)
-            .and_then(|l| l.delay_margin(model.dt_s))
+            .and_then(|l| l.delay_margin(model.dt_s).unwrap())
             .expect("a stable pitch loop");
         let above = run_with(&s, |_| {}).vehicle.gap_z_max - model.vehicle.gap_z0_m;
         // Each stiffer design is closer to its gap and has less delay margin.

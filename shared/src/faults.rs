@@ -18,6 +18,7 @@
 //! fault does to each sample in a real controller and in the plant's emulation of one in
 //! simulated time (lockstep and `simulate`).
 
+use crate::units::{quote, show};
 use iceoryx2::prelude::ZeroCopySend;
 use std::fmt;
 use std::str::FromStr;
@@ -58,7 +59,7 @@ pub enum Fault {
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum FaultParseError {
-    #[error("fault '{spec}': {reason}. Expected kill@T, restart@T, stall@T:D, delay@T1-T2:X[-Y], jitter@T1-T2:J, drop@T1-T2:P or corrupt@T1-T2 (T in s of simulated time, D/X/Y with a unit: 1500us, 2ms, 0.5s)")]
+    #[error("fault {}: {reason}. Expected kill@T, restart@T, stall@T:D, delay@T1-T2:X[-Y], jitter@T1-T2:J, drop@T1-T2:P or corrupt@T1-T2 (T in s of simulated time, D/X/Y with a unit: 1500us, 2ms, 0.5s)", crate::units::quote(spec))]
     Invalid { spec: String, reason: String },
 }
 
@@ -82,8 +83,10 @@ pub fn parse_duration_ns(s: &str) -> Result<u64, String> {
         (n, 1.0)
     } else if let Some(n) = s.strip_suffix('s') {
         (n, 1e9)
+    } else if s.is_empty() {
+        return Err("a duration is missing".into());
     } else {
-        return Err(format!("duration '{s}' needs a unit (us, ms or s)"));
+        return Err(format!("duration {} needs a unit (us, ms or s)", quote(s)));
     };
     let limit_ns = crate::units::MAX_DURATION.as_nanos() as f64;
     match num.trim().parse::<f64>() {
@@ -91,11 +94,26 @@ pub fn parse_duration_ns(s: &str) -> Result<u64, String> {
             Ok((v * scale).round() as u64)
         }
         Ok(v) if v.is_finite() && v >= 0.0 => Err(format!(
-            "'{s}' is longer than the limit of {} s",
+            "{} is longer than the limit of {} s",
+            quote(s),
             crate::units::MAX_DURATION.as_secs()
         )),
-        _ => Err(format!("'{s}' is not a duration")),
+        Ok(v) if v < 0.0 => Err(format!(
+            "{} is negative: a duration is at least 0",
+            quote(s)
+        )),
+        _ => Err(format!("{} is not a duration", quote(s))),
     }
+}
+
+/// Splits `a-b` at the dash between two values, not at a dash of an exponent (`1e-3-0.5` is
+/// `1e-3` to `0.5`) nor at a leading minus sign (`-1ms` is one negative value, not a range).
+fn split_range(s: &str) -> Option<(&str, &str)> {
+    let bytes = s.as_bytes();
+    (1..bytes.len())
+        .filter(|&i| bytes[i] == b'-' && !matches!(bytes[i - 1], b'e' | b'E' | b'-'))
+        .map(|i| (&s[..i], &s[i + 1..]))
+        .next()
 }
 
 fn time(spec: &str, s: &str) -> Result<f64, FaultParseError> {
@@ -104,16 +122,23 @@ fn time(spec: &str, s: &str) -> Result<f64, FaultParseError> {
         Ok(v) if v.is_finite() && (0.0..=limit).contains(&v) => Ok(v),
         Ok(v) if v.is_finite() && v > limit => Err(err(
             spec,
-            format!("{s} s is later than the longest run, {limit} s"),
+            format!("{} s is later than the longest run, {limit} s", show(v)),
         )),
-        _ => Err(err(spec, format!("'{s}' is not a time in seconds"))),
+        Ok(v) if v < 0.0 => Err(err(
+            spec,
+            format!(
+                "{} s is before the run's start: times are at least 0",
+                show(v)
+            ),
+        )),
+        _ if s.trim().is_empty() => Err(err(spec, "a time is missing")),
+        _ => Err(err(spec, format!("{} is not a time in seconds", quote(s)))),
     }
 }
 
 fn window(spec: &str, s: &str) -> Result<(f64, f64), FaultParseError> {
-    let (a, b) = s
-        .split_once('-')
-        .ok_or_else(|| err(spec, format!("'{s}' is not a window T1-T2")))?;
+    let (a, b) =
+        split_range(s).ok_or_else(|| err(spec, format!("{} is not a window T1-T2", quote(s))))?;
     let (a, b) = (time(spec, a)?, time(spec, b)?);
     if b <= a {
         return Err(err(spec, format!("the window {a}-{b} is empty")));
@@ -149,7 +174,7 @@ impl FromStr for Fault {
                     .split_once(':')
                     .ok_or_else(|| err(spec, "delay needs a delay: delay@T1-T2:X"))?;
                 let (from_s, to_s) = window(spec, w)?;
-                let (min_ns, max_ns) = match x.split_once('-') {
+                let (min_ns, max_ns) = match split_range(x) {
                     Some((lo, hi)) => (dur(lo)?, dur(hi)?),
                     None => (dur(x)?, dur(x)?),
                 };
@@ -181,7 +206,12 @@ impl FromStr for Fault {
                 let (from_s, to_s) = window(spec, w)?;
                 let probability = match p.trim().parse::<f64>() {
                     Ok(v) if (0.0..=1.0).contains(&v) => v,
-                    _ => return Err(err(spec, format!("probability '{p}' is not in [0, 1]"))),
+                    _ => {
+                        return Err(err(
+                            spec,
+                            format!("probability {} is not in [0, 1]", quote(p)),
+                        ))
+                    }
                 };
                 Ok(Self::Drop {
                     from_s,
@@ -193,7 +223,7 @@ impl FromStr for Fault {
                 let (from_s, to_s) = window(spec, rest)?;
                 Ok(Self::Corrupt { from_s, to_s })
             }
-            other => Err(err(spec, format!("unknown fault kind '{other}'"))),
+            other => Err(err(spec, format!("unknown fault kind {}", quote(other)))),
         }
     }
 }
@@ -489,6 +519,15 @@ mod tests {
                 },
             ),
         ];
+        let cases = cases.into_iter().chain([(
+            "delay@1e-3-0.5:1e-3s",
+            Fault::Delay {
+                from_s: 1e-3,
+                to_s: 0.5,
+                min_ns: 1_000_000,
+                max_ns: 1_000_000,
+            },
+        )]);
         for (text, fault) in cases {
             let parsed: Fault = text.parse().unwrap();
             assert_eq!(parsed, fault, "{text}");
@@ -505,11 +544,18 @@ mod tests {
             ("stall@2", "needs a duration"),
             ("delay@2-1:1ms", "empty"),
             ("drop@1-2:1.5", "not in [0, 1]"),
-            ("kill@-1", "not a time"),
             ("delay@1-2:3ms-1ms", "reversed"),
             ("stall@1:1e30s", "longer than the limit"),
             ("stall@1e30:1s", "later than the longest run"),
             ("delay@1-1e300:1ms", "later than the longest run"),
+            // The right cause: an exponent's dash is not a window's, a minus is not a range's.
+            ("delay@1e-3-0.5:-1ms", "is negative"),
+            ("delay@0-1:-1ms", "`-1ms` is negative"),
+            ("delay@0-1:1ms--1ms", "`-1ms` is negative"),
+            ("kill@-1", "before the run's start"),
+            ("delay@1e-3-0.5", "delay needs a delay"),
+            ("delay@0.5-1e-3:1ms", "empty"),
+            ("stall@1:", "a duration is missing"),
         ] {
             let e = text.parse::<Fault>().unwrap_err().to_string();
             assert!(e.contains(needle), "{text}: {e}");

@@ -1,6 +1,9 @@
 //! Real-time settings for either process: core pinning, SCHED_FIFO, locked memory and the CPU's
 //! wake-up latency. Each is a request that may be refused (no privilege, no such core); a refusal
 //! is reported in plain words, never silently ignored, and never fatal.
+//!
+//! And how a process of the rig ends: the signals that stop it cleanly ([`install_stop_handler`])
+//! and its standard streams, which may close under it ([`lossy_stdio!`]).
 
 use std::fs::File;
 use std::io::Write;
@@ -84,11 +87,27 @@ pub fn request_realtime(priority: i32, dma_latency: bool, out: &mut RtOutcome) -
     }
 }
 
-static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+/// The first stop signal that arrived (0: none).
+static STOP: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(0);
 
-extern "C" fn on_stop_signal(_: libc::c_int) {
-    STOP.store(true, std::sync::atomic::Ordering::Relaxed);
+extern "C" fn on_stop_signal(signal: libc::c_int) {
+    let _ = STOP.compare_exchange(
+        0,
+        signal,
+        std::sync::atomic::Ordering::Relaxed,
+        std::sync::atomic::Ordering::Relaxed,
+    );
 }
+
+/// The signals that stop a command cleanly, its results written: Ctrl-C, `kill`, a closed
+/// terminal, Ctrl-\, and SIGUSR1 (whose default would end the process with nothing written).
+pub const STOP_SIGNALS: [libc::c_int; 5] = [
+    libc::SIGINT,
+    libc::SIGTERM,
+    libc::SIGHUP,
+    libc::SIGQUIT,
+    libc::SIGUSR1,
+];
 
 /// Makes the calling thread the least favoured of normal threads (the default scheduler even if
 /// it inherited SCHED_FIFO, nice 19), so a helper thread on the loop's core (a log writer) runs
@@ -102,19 +121,73 @@ pub fn lower_this_thread() {
     }
 }
 
-/// Turns SIGINT and SIGTERM into a flag the loop polls, so a stop still ends the run cleanly
+/// Turns the [`STOP_SIGNALS`] into a flag the loop polls, so a stop still ends the run cleanly
 /// (report written, peer told, shared memory released).
 pub fn install_stop_handler() {
     let handler = on_stop_signal as extern "C" fn(libc::c_int);
-    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-    unsafe {
-        libc::signal(libc::SIGINT, handler as *const () as libc::sighandler_t);
-        libc::signal(libc::SIGTERM, handler as *const () as libc::sighandler_t);
+    for signal in STOP_SIGNALS {
+        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+        unsafe {
+            libc::signal(signal, handler as *const () as libc::sighandler_t);
+        }
     }
 }
 
-/// True once SIGINT or SIGTERM arrived.
+/// True once one of the [`STOP_SIGNALS`] arrived.
 #[inline]
 pub fn stop_requested() -> bool {
-    STOP.load(std::sync::atomic::Ordering::Relaxed)
+    STOP.load(std::sync::atomic::Ordering::Relaxed) != 0
+}
+
+/// The name of the stop signal that arrived, if one did (`SIGINT`, …).
+pub fn stop_signal() -> Option<&'static str> {
+    Some(match STOP.load(std::sync::atomic::Ordering::Relaxed) {
+        0 => return None,
+        libc::SIGINT => "SIGINT",
+        libc::SIGTERM => "SIGTERM",
+        libc::SIGHUP => "SIGHUP",
+        libc::SIGQUIT => "SIGQUIT",
+        libc::SIGUSR1 => "SIGUSR1",
+        _ => "a signal",
+    })
+}
+
+/// Writes to stderr what can be written: a closed stderr (`2>&1 | head -c 20`) drops the text
+/// instead of panicking. See [`lossy_stdio!`].
+pub fn write_stderr(args: std::fmt::Arguments) {
+    let _ = std::io::stderr().write_fmt(args);
+}
+
+/// Writes to stdout what can be written (a closed stdout drops the text).
+pub fn write_stdout(args: std::fmt::Arguments) {
+    let _ = std::io::stdout().write_fmt(args);
+}
+
+/// `eprintln!` that drops what a closed stderr cannot take instead of panicking (a panic
+/// mid-run is an exit 101 that loses the run's results). Each crate of the rig shadows std's
+/// `eprintln!`, `eprint!`, `println!` and `print!` with these at its root (textual scope reaches
+/// every module), so no message anywhere can end a run.
+#[macro_export]
+macro_rules! lossy_eprintln {
+    () => { $crate::rt::write_stderr(format_args!("\n")) };
+    ($($arg:tt)*) => { $crate::rt::write_stderr(format_args!("{}\n", format_args!($($arg)*))) };
+}
+
+/// `eprint!`, lossy: see [`lossy_eprintln!`].
+#[macro_export]
+macro_rules! lossy_eprint {
+    ($($arg:tt)*) => { $crate::rt::write_stderr(format_args!($($arg)*)) };
+}
+
+/// `println!`, lossy: see [`lossy_eprintln!`].
+#[macro_export]
+macro_rules! lossy_println {
+    () => { $crate::rt::write_stdout(format_args!("\n")) };
+    ($($arg:tt)*) => { $crate::rt::write_stdout(format_args!("{}\n", format_args!($($arg)*))) };
+}
+
+/// `print!`, lossy: see [`lossy_eprintln!`].
+#[macro_export]
+macro_rules! lossy_print {
+    ($($arg:tt)*) => { $crate::rt::write_stdout(format_args!($($arg)*)) };
 }

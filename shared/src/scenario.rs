@@ -2,6 +2,7 @@
 //! `DIR/scenario.toml`, so that any run can be repeated exactly.
 
 use crate::params::{EmsWeights, GainSet, LateralReference, ModelKind, MAX_MAGNETS};
+use crate::units::show;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -153,6 +154,21 @@ pub const MAX_COMMAND_DELAY_S: f64 = 10.0;
 /// (docs/MODEL.md §9: the EMS margins' period probes reach 8.7 ms); beyond it nothing checks
 /// the integration, and a 10 s step flies the car to 1.4e8 m.
 pub const MAX_DT_S: f64 = 0.01;
+/// The shortest step (s): a 1 MHz loop, the finest a real-time run's whole-µs period can be.
+pub const MIN_DT_S: f64 = 1e-6;
+/// The coil constant Γ0 = L·h (H·m) the analyses and the integration hold for: an inductance
+/// from 50 nH to 50 kH at the 20 mm gap. Outside it the coil's time constant is so far from
+/// any control period that the sampled loop's matrix spans more than the doubles resolve
+/// (the eigenvalue iteration on Γ0 = 1e15 takes half a minute to say nothing; 1e30 never
+/// converged, 1e-300 overflows).
+pub const MIN_GAMMA0_HM: f64 = 1e-9;
+pub const MAX_GAMMA0_HM: f64 = 1e3;
+/// The finest emulated command delay (s): a nanosecond, what `--command-delay-us` and the fault
+/// grammar resolve. A smaller non-zero delay would split a step at an instant the integration
+/// cannot resolve (5e-324 s of coil step is an infinite Γ0/h).
+pub const COMMAND_DELAY_RESOLUTION_S: f64 = 1e-9;
+/// The heaviest payload (kg): 30 times MG-2's 35 t, far past any the magnets lift.
+pub const MAX_PAYLOAD_KG: f64 = 1e6;
 /// Bounds that no physical scenario comes near, so that a typo is an error, not a day-long run
 /// or an overflow: a day of simulated time, 10 000 gal (about 10 g; the largest recorded ground
 /// motions are under 4 g), 1 000 km/h, 10 000 spans, 200 modes a span each way.
@@ -325,6 +341,9 @@ impl Scenario {
         if self.dt_s > MAX_DT_S {
             return Err(ScenarioError::Step(self.dt_s));
         }
+        if self.dt_s < MIN_DT_S {
+            return Err(ScenarioError::ShortStep(self.dt_s));
+        }
         if let Some(d) = self.duration_s {
             if !(d.is_finite() && d > 0.0) {
                 return Err(ScenarioError::NotPositive("duration_s", d));
@@ -376,8 +395,11 @@ impl Scenario {
             if !(g.is_finite() && g > 0.0) {
                 return Err(ScenarioError::NotPositive("gamma0_hm", g));
             }
+            if !(MIN_GAMMA0_HM..=MAX_GAMMA0_HM).contains(&g) {
+                return Err(ScenarioError::Gamma0(g));
+            }
         }
-        if !self.payload_kg.is_finite() {
+        if !(self.payload_kg.is_finite() && self.payload_kg <= MAX_PAYLOAD_KG) {
             return Err(ScenarioError::Payload(self.payload_kg));
         }
         if !(self.payload_at_s.is_finite() && self.payload_at_s >= 0.0) {
@@ -396,23 +418,26 @@ impl Scenario {
         {
             return Err(ScenarioError::CommandDelay(self.command_delay_s));
         }
+        if self.command_delay_s > 0.0 && self.command_delay_s < COMMAND_DELAY_RESOLUTION_S {
+            return Err(ScenarioError::CommandDelayResolution(self.command_delay_s));
+        }
         Ok(())
     }
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ScenarioError {
-    #[error("unknown vehicle '{0}': expected one of mg1, mg2, moving-force, none")]
+    #[error("unknown vehicle {}: expected one of mg1, mg2, moving-force, none", crate::units::quote(.0))]
     UnknownVehicle(String),
-    #[error("invalid wave speed '{0}': expected a speed in m/s greater than 0, or 'uniform'")]
+    #[error("invalid wave speed {}: expected a speed in m/s greater than 0, or 'uniform'", crate::units::quote(.0))]
     WaveSpeed(String),
     #[error("number of magnets K = {0} is out of range: it must be 1..={MAX_MAGNETS} (the message capacity)")]
     Magnets(usize),
-    #[error("{0} = {1} must be greater than 0")]
+    #[error("{} = {} must be greater than 0", .0, show(*.1))]
     NotPositive(&'static str, f64),
-    #[error("payload_kg = {0} must be finite, and may remove at most half the car's mass")]
+    #[error("payload_kg = {} must be finite, at most {} kg, and may remove at most half the car's mass", show(*.0), show(MAX_PAYLOAD_KG))]
     Payload(f64),
-    #[error("PGA = {0} gal must be zero or positive")]
+    #[error("PGA = {} gal must be zero or positive", show(*.0))]
     Pga(f64),
     #[error("record span {span} does not exist: spans are numbered 1..={spans}")]
     RecordSpan { span: usize, spans: usize },
@@ -420,13 +445,19 @@ pub enum ScenarioError {
     Parse(String),
     #[error("{0}")]
     Fault(String),
-    #[error("unknown command timing '{0}': expected arrival, period-start or next-period")]
+    #[error("unknown command timing {}: expected arrival, period-start or next-period", crate::units::quote(.0))]
     CommandTiming(String),
-    #[error("command_delay_s = {0} must be within 0..={MAX_COMMAND_DELAY_S} s")]
+    #[error("command_delay_s = {} must be within 0..={MAX_COMMAND_DELAY_S} s", show(*.0))]
     CommandDelay(f64),
-    #[error("dt_s = {0} s is beyond the longest step of either model, {MAX_DT_S} s (docs/MODEL.md: nothing verifies the integration beyond it)")]
+    #[error("command_delay_s = {} s is below the resolution of a nanosecond (1e-9 s): give 0 or at least 1e-9", show(*.0))]
+    CommandDelayResolution(f64),
+    #[error("dt_s = {} s is beyond the longest step of either model, {MAX_DT_S} s (docs/MODEL.md: nothing verifies the integration beyond it)", show(*.0))]
     Step(f64),
-    #[error("{name} = {value} is beyond its limit of {limit}")]
+    #[error("dt_s = {} s is below the shortest step, {} s (a 1 MHz loop)", show(*.0), show(MIN_DT_S))]
+    ShortStep(f64),
+    #[error("gamma0_hm = {} H·m is outside {}..={} H·m, the coil constants the loop analysis and the integration resolve (an inductance of 50 nH to 50 kH at the 20 mm gap)", show(*.0), show(MIN_GAMMA0_HM), show(MAX_GAMMA0_HM))]
+    Gamma0(f64),
+    #[error("{name} = {} is beyond its limit of {}", crate::units::show(*value), crate::units::show(*limit))]
     TooLarge {
         name: &'static str,
         value: f64,

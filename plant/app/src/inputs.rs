@@ -36,6 +36,8 @@ pub enum InputError {
     Model(#[from] ModelError),
     #[error("{0}")]
     Unstable(String),
+    #[error("the levitation loop cannot be analysed")]
+    Analysis(#[from] maglev_controller::eigen::EigenError),
 }
 
 /// The text of a regular file of bounded size.
@@ -79,7 +81,7 @@ pub fn record_file(path: &Path) -> Result<Record, InputError> {
 /// directory), refused if its levitation loop is unstable at its period.
 pub fn model(scenario: &Scenario) -> Result<Model, InputError> {
     let model = model_unchecked(scenario)?;
-    match analysis::instability(&model) {
+    match analysis::instability(&model)? {
         None => Ok(model),
         Some(bad) => Err(InputError::Unstable(unstable_message(&model, &bad))),
     }

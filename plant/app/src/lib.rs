@@ -14,6 +14,12 @@
 //! - [`margins`]: a controller's timing margins, predicted, found in simulated time and
 //!   confirmed in real time.
 
+// A closed stdout or stderr drops a message instead of panicking (maglev_shared::rt).
+macro_rules! eprintln { ($($t:tt)*) => { maglev_shared::lossy_eprintln!($($t)*) } }
+macro_rules! eprint { ($($t:tt)*) => { maglev_shared::lossy_eprint!($($t)*) } }
+macro_rules! println { ($($t:tt)*) => { maglev_shared::lossy_println!($($t)*) } }
+macro_rules! print { ($($t:tt)*) => { maglev_shared::lossy_print!($($t)*) } }
+
 pub mod cli;
 pub mod commands;
 pub mod ending;

@@ -58,23 +58,31 @@ pub enum RecordError {
     MissingHeader { file: String, found: usize },
     #[error(
         "{file}: line 4: expected a positive whole number of points (`NPTS= 18000, DT= 0.005 \
-         SEC` or `18000 0.005 NPTS, DT`), found `{found}`"
+         SEC` or `18000 0.005 NPTS, DT`), found {}",
+        maglev_shared::units::quote(found)
     )]
     BadNpts { file: String, found: String },
     #[error(
         "{file}: line 4: expected the time step (`NPTS= 18000, DT= 0.005 SEC` or \
-         `18000 0.005 NPTS, DT`), found `{found}`"
+         `18000 0.005 NPTS, DT`), found {}",
+        maglev_shared::units::quote(found)
     )]
     BadDt { file: String, found: String },
     #[error("{file}: line 4: expected a positive time step, found DT = {dt}")]
     NonPositiveDt { file: String, dt: f64 },
-    #[error("{file}: line {line}: expected a number, found `{token}`")]
+    #[error(
+        "{file}: line {line}: expected a number, found {}",
+        maglev_shared::units::quote(token)
+    )]
     BadValue {
         file: String,
         line: usize,
         token: String,
     },
-    #[error("{file}: line {line}: expected a finite number, found `{token}`")]
+    #[error(
+        "{file}: line {line}: expected a finite number, found {}",
+        maglev_shared::units::quote(token)
+    )]
     NonFiniteValue {
         file: String,
         line: usize,
@@ -101,7 +109,8 @@ pub enum RecordError {
     },
     #[error(
         "{file}: line {line}: expected the acceleration column to be named accel_g, \
-         accel_m_per_s2 or accel_gal, found `{found}`"
+         accel_m_per_s2 or accel_gal, found {}",
+        maglev_shared::units::quote(found)
     )]
     UnknownUnits {
         file: String,

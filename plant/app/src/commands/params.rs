@@ -2,7 +2,8 @@
 //! computes, and the levitation loops' poles and margins (docs/MODEL.md §3.5, §7), with units.
 
 use crate::cli::ParamsArgs;
-use anyhow::Result;
+use anyhow::{Context, Result};
+use maglev_controller::eigen::EigenError;
 use maglev_controller::ems::OpenLoopPoles;
 use maglev_plant::analysis::{self, LevitationLoop};
 use maglev_plant::model::Model;
@@ -40,19 +41,19 @@ pub struct LoopReport {
 }
 
 impl LoopReport {
-    fn of(l: &LevitationLoop, period_s: f64) -> Self {
-        let z = l.significant_poles(period_s);
+    fn of(l: &LevitationLoop, period_s: f64) -> Result<Self, EigenError> {
+        let z = l.significant_poles(period_s)?;
         let pm = l.phase_margin(period_s);
-        Self {
-            continuous: pairs(&l.continuous_poles(period_s)),
+        Ok(Self {
+            continuous: pairs(&l.continuous_poles(period_s)?),
             sampled_s: pairs(&maglev_controller::sampled::as_continuous(&z, period_s)),
             sampled_z: pairs(&z),
-            max_abs_z: l.max_abs(period_s, 0.0),
-            delay_margin_s: l.delay_margin(period_s),
-            max_stable_period_s: l.period_limit(period_s),
+            max_abs_z: l.max_abs(period_s, 0.0)?,
+            delay_margin_s: l.delay_margin(period_s)?,
+            max_stable_period_s: l.period_limit(period_s)?,
             phase_margin_deg: pm.map(|p| p.1),
             crossover_rad_per_s: pm.map(|p| p.0),
-        }
+        })
     }
 }
 
@@ -160,19 +161,23 @@ impl DerivedParams {
         );
         let rho = analysis::pitch_ratio(&m);
         let loops = analysis::levitation_loops(&m);
-        let reports: Vec<(&'static str, LoopReport)> = loops
+        let reports = loops
             .iter()
-            .map(|l| (l.mode.name(), LoopReport::of(l, m.dt_s)))
-            .collect();
+            .map(|l| Ok((l.mode.name(), LoopReport::of(l, m.dt_s)?)))
+            .collect::<Result<Vec<(&'static str, LoopReport)>, EigenError>>()
+            .context("the levitation loops cannot be analysed")?;
         let paper = m.scenario.model == ModelKind::Paper;
-        let cubic = |ratio: f64| {
-            pairs(&maglev_controller::vertical_loop_poles(
-                v.gamma0_hm,
-                c.kp,
-                c.ki,
-                v.resistance_ohm,
-                v.gap_z0_m,
-                GRAVITY_M_PER_S2 * ratio,
+        let cubic = |ratio: f64| -> Result<Pairs> {
+            Ok(pairs(
+                &maglev_controller::vertical_loop_poles(
+                    v.gamma0_hm,
+                    c.kp,
+                    c.ki,
+                    v.resistance_ohm,
+                    v.gap_z0_m,
+                    GRAVITY_M_PER_S2 * ratio,
+                )
+                .context("the vertical loop's characteristic polynomial cannot be solved")?,
             ))
         };
         let force = maglev_plant::magnet::MagnetModel::new(v, m.scenario.model).force(
@@ -249,10 +254,10 @@ impl DerivedParams {
             levitation_poles: reports.into_iter().collect(),
             Kp: paper.then_some(c.kp),
             Ki: paper.then_some(c.ki),
-            vertical_loop_poles: paper.then(|| cubic(1.0)),
-            pitch_loop_poles: paper.then(|| cubic(rho)),
-            sampled_heave_max_abs_z: paper.then(|| loops[0].max_abs(m.dt_s, 0.0)),
-            sampled_pitch_max_abs_z: paper.then(|| loops[1].max_abs(m.dt_s, 0.0)),
+            vertical_loop_poles: paper.then(|| cubic(1.0)).transpose()?,
+            pitch_loop_poles: paper.then(|| cubic(rho)).transpose()?,
+            sampled_heave_max_abs_z: paper.then(|| loops[0].max_abs(m.dt_s, 0.0)).transpose()?,
+            sampled_pitch_max_abs_z: paper.then(|| loops[1].max_abs(m.dt_s, 0.0)).transpose()?,
             open_loop_poles: (!paper).then(|| {
                 m.magnet_plant(v.total_mass_kg() / v.magnets as f64)
                     .open_loop_poles()

@@ -77,6 +77,16 @@ impl Dimension {
         }
     }
 
+    /// The finest step between two values that differ in a run: a nanosecond of delay, jitter,
+    /// stall or period (what the fault grammar and a real-time period resolve), a millionth of
+    /// drop rate. The bisection stops there, whatever its tolerance.
+    pub fn resolution(self) -> f64 {
+        match self {
+            Self::DropRate => 1e-6,
+            _ => 1e-9,
+        }
+    }
+
     /// A first guess of where the car fails, when theory has none.
     pub fn first_guess(self, base: &Scenario) -> f64 {
         let (lo, hi) = self.range(base);

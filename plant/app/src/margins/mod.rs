@@ -76,6 +76,13 @@ pub fn check(plan: &Plan) -> Result<Model> {
             gap0 * 1e3
         );
     }
+    if !(plan.tolerance > 0.0 && plan.tolerance < 1.0) {
+        bail!(
+            "--tolerance {:?} is outside (0, 1): it is the bisection's relative bracket width \
+             (a tolerance finer than a nanosecond of delay ends at the nanosecond)",
+            plan.tolerance
+        );
+    }
     if plan.dimensions.is_empty() {
         bail!("no dimension to measure");
     }
@@ -86,7 +93,7 @@ pub fn check(plan: &Plan) -> Result<Model> {
 }
 
 /// Theory's margin, where it has one: the loops' delay margin and period limit.
-pub fn predicted(model: &Model, d: Dimension) -> Option<f64> {
+pub fn predicted(model: &Model, d: Dimension) -> Result<Option<f64>> {
     let t = model.dt_s;
     let loops = levitation_loops(model);
     let min = |v: Vec<Option<f64>>| -> Option<f64> {
@@ -95,11 +102,20 @@ pub fn predicted(model: &Model, d: Dimension) -> Option<f64> {
             .into_iter()
             .reduce(f64::min)
     };
-    match d {
-        Dimension::Delay => min(loops.iter().map(|l| l.delay_margin(t)).collect()),
-        Dimension::Period => min(loops.iter().map(|l| l.period_limit(t)).collect()),
+    let each = |f: &dyn Fn(
+        &maglev_plant::analysis::LevitationLoop,
+    ) -> Result<Option<f64>, maglev_controller::eigen::EigenError>| {
+        loops
+            .iter()
+            .map(f)
+            .collect::<Result<Vec<_>, _>>()
+            .context("the levitation loops cannot be analysed")
+    };
+    Ok(match d {
+        Dimension::Delay => min(each(&|l| l.delay_margin(t))?),
+        Dimension::Period => min(each(&|l| l.period_limit(t))?),
         _ => None,
-    }
+    })
 }
 
 /// One probe of the search: in this process for the built-in law, else a lockstep child run.
@@ -135,7 +151,7 @@ fn search_one(
     out: &Path,
     progress: bool,
 ) -> Result<(Option<f64>, search::Search)> {
-    let predicted = predicted(base, d);
+    let predicted = predicted(base, d)?;
     let mut n = 0;
     let s = search::bisect(d, &plan.scenario, predicted, plan.tolerance, |x| {
         n += 1;

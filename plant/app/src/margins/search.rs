@@ -93,9 +93,10 @@ impl Search {
     }
 }
 
-/// Bisects `dim` from its faultless value (known to survive) to `tolerance` (relative): the
-/// first value tried is `guess` (theory's prediction, or the dimension's first guess), doubled
-/// until a run fails or the dimension's largest value survives.
+/// Bisects `dim` from its faultless value (known to survive) to `tolerance` (relative), or to the
+/// dimension's [`Dimension::resolution`] if that is coarser (a tolerance of 1e-16 ends there, not
+/// never): the first value tried is `guess` (theory's prediction, or the dimension's first
+/// guess), doubled until a run fails or the dimension's largest value survives.
 pub fn bisect(
     dim: Dimension,
     base: &Scenario,
@@ -128,8 +129,11 @@ pub fn bisect(
         }
         hi = (2.0 * hi).min(cap);
     }
-    while hi - lo > tolerance * hi {
+    while hi - lo > (tolerance * hi).max(dim.resolution()) {
         let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
         let p = probe(mid)?;
         if p.survived {
             lo = mid;
@@ -175,6 +179,11 @@ mod tests {
             assert!(f - s.survived <= 0.02 * f);
             assert!((s.threshold().unwrap() / threshold - 1.0).abs() < 0.02);
         }
+        // A tolerance finer than the dimension resolves ends on its resolution, not never.
+        let s = bisect(Dimension::Delay, &base, None, 1e-16, fake(3.3e-3)).unwrap();
+        let f = s.failed.unwrap();
+        assert!(f - s.survived <= Dimension::Delay.resolution(), "{s:?}");
+        assert!(s.probes.len() < 40, "{} probes", s.probes.len());
         // Nothing fails up to the largest value: no threshold, the largest value survived.
         let s = bisect(Dimension::DropRate, &base, None, 0.02, fake(2.0)).unwrap();
         assert_eq!((s.survived, s.failed), (1.0, None));
