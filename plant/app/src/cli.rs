@@ -486,6 +486,10 @@ pub struct StudiesArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Replace a run already in --out, whole (without it, such an --out is refused; a
+    /// directory holding anything else is never replaced).
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 /// Who answers the plant in the margins' runs.
@@ -513,7 +517,7 @@ pub struct MarginsArgs {
     #[arg(long, value_name = "D,D,…", value_delimiter = ',', value_parser = parse_dimension)]
     pub dimensions: Option<Vec<crate::margins::dimension::Dimension>>,
     /// A run fails when a magnet touches or a gap leaves h_z0 ± this band (mm).
-    /// [default: 50 % of h_z0]
+    /// [default: the model's: 15 for paper (its gap is unregulated), 50 % of h_z0 for ems]
     #[arg(long, value_name = "MM")]
     pub gap_band_mm: Option<f64>,
     /// The bisection's relative tolerance.
@@ -545,6 +549,10 @@ pub struct MarginsArgs {
     /// No progress lines.
     #[arg(long)]
     pub quiet: bool,
+    /// Replace a run already in --out, whole (without it, such an --out is refused; a
+    /// directory holding anything else is never replaced).
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 #[derive(Debug, Args)]
@@ -555,6 +563,10 @@ pub struct MergeArgs {
     /// Where the merged results go.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Replace a run already in --out, whole (without it, such an --out is refused; a
+    /// directory holding anything else is never replaced).
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 #[derive(Debug, Args)]

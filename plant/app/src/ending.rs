@@ -19,6 +19,22 @@ pub enum Ending {
     Unconverged,
 }
 
+/// A command stopped by one of [`maglev_shared::rt::STOP_SIGNALS`] before it was done: the error
+/// a stage returns so the command writes what it has and exits 130.
+#[derive(Debug, Clone, Copy, thiserror::Error)]
+#[error("interrupted by {0}")]
+pub struct Interrupted(pub &'static str);
+
+impl Interrupted {
+    /// `Err(Interrupted)` if a stop signal has arrived.
+    pub fn check() -> Result<(), Self> {
+        match maglev_shared::rt::stop_signal() {
+            Some(s) => Err(Self(s)),
+            None => Ok(()),
+        }
+    }
+}
+
 /// Exit code of an error (bad input, a failed start): what `anyhow` errors end with.
 pub const ERROR: u8 = 1;
 /// Exit code clap uses for a command line it cannot parse.
@@ -64,7 +80,9 @@ impl Ending {
             Self::Contact => "the car touched (0 with --allow-contact)",
             Self::Unconverged => "the solver did not converge in more than 0.1 % of steps",
             Self::ControllerLost => "the controller was lost and never recovered",
-            Self::Interrupted => "interrupted (SIGINT/SIGTERM); the results so far are written",
+            Self::Interrupted => {
+                "interrupted (SIGINT, SIGTERM, SIGHUP, SIGQUIT or SIGUSR1); the results so far are written"
+            }
         }
     }
 

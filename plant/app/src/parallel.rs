@@ -1,19 +1,23 @@
 //! A small work queue: independent jobs spread over a number of threads, with a progress line
 //! (redrawn on a terminal, a line per tenth in a log). Results come back in the jobs' order.
+//! A stop signal ([`maglev_shared::rt::stop_requested`]) ends the queue: no job starts after
+//! it, the jobs under way finish (one that stops early itself says so with
+//! [`crate::ending::Interrupted`]), and the jobs not done come back as `None`.
 
 use anyhow::Result;
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-/// Runs `work` over `items` on `threads` threads, reporting progress.
+/// Runs `work` over `items` on `threads` threads, reporting progress; `None` for the items a
+/// stop left undone.
 pub fn parallel<T: Sync, R: Send>(
     items: &[T],
     threads: usize,
     label: &str,
     progress: bool,
     work: impl Fn(&T) -> Result<R> + Sync,
-) -> Result<Vec<R>> {
+) -> Result<Vec<Option<R>>> {
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<R>>>> =
@@ -21,6 +25,9 @@ pub fn parallel<T: Sync, R: Send>(
     std::thread::scope(|scope| {
         for _ in 0..threads.max(1) {
             scope.spawn(|| loop {
+                if maglev_shared::rt::stop_requested() {
+                    break;
+                }
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 if i >= items.len() {
                     break;
@@ -53,6 +60,15 @@ pub fn parallel<T: Sync, R: Send>(
         .into_inner()
         .expect("no panics")
         .into_iter()
-        .map(|r| r.expect("every item ran"))
+        .map(|r| match r {
+            None => Ok(None),
+            Some(Err(e)) if e.is::<crate::ending::Interrupted>() => Ok(None),
+            Some(r) => r.map(Some),
+        })
         .collect()
+}
+
+/// Every result, if no item was left undone.
+pub fn all_done<R>(results: Vec<Option<R>>) -> Option<Vec<R>> {
+    results.into_iter().collect()
 }

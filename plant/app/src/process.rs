@@ -35,6 +35,8 @@ pub struct Child {
     pid: u32,
     name: String,
     exit: Option<ExitStatus>,
+    /// A stop signal that reached this process was passed on to the child.
+    forwarded: bool,
 }
 
 impl Child {
@@ -58,6 +60,7 @@ impl Child {
             inner,
             name: name.to_string(),
             exit: None,
+            forwarded: false,
         })
     }
 
@@ -105,10 +108,17 @@ impl Child {
         self.kill()
     }
 
+    /// Waits for the process to end until `until`. A stop signal that reached this process
+    /// (Ctrl-C, `kill`) is passed on to the child as SIGINT, once, so a child run ends as its
+    /// parent does: promptly, its results written.
     fn wait_until(&mut self, until: Instant) -> Option<ExitStatus> {
         loop {
             if let Some(s) = self.exited() {
                 return Some(s);
+            }
+            if !self.forwarded && maglev_shared::rt::stop_requested() {
+                self.forwarded = true;
+                self.signal(libc::SIGINT);
             }
             if Instant::now() >= until {
                 return None;

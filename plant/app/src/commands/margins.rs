@@ -4,7 +4,7 @@ use crate::cli::{MarginsArgs, MarginsControllerArg};
 use crate::margins::dimension::Dimension;
 use crate::margins::realtime::Controller;
 use crate::margins::search::Band;
-use crate::margins::{self, MarginsConfig, Plan, DEFAULT_BAND_FRACTION};
+use crate::margins::{self, MarginsConfig, Plan};
 use anyhow::{bail, Result};
 use maglev_shared::contract::RunId;
 
@@ -12,7 +12,7 @@ use maglev_shared::contract::RunId;
 const DURATION_S: f64 = 10.0;
 const QUICK_DURATION_S: f64 = 3.0;
 
-pub fn run(args: MarginsArgs) -> Result<()> {
+pub fn run(args: MarginsArgs) -> Result<crate::ending::Ending> {
     let mut scenario = args.scenario.resolve()?;
     if scenario.duration_s.is_none() {
         scenario.duration_s = Some(if args.quick {
@@ -27,10 +27,11 @@ pub fn run(args: MarginsArgs) -> Result<()> {
     if scenario.command_delay_s != 0.0 {
         bail!("--command-delay-us: margins vary the delay themselves (dimension delay_s)");
     }
-    let gap0 = crate::inputs::model_unchecked(&scenario)?.vehicle.gap_z0_m;
+    let model = crate::inputs::model_unchecked(&scenario)?;
+    let gap0 = model.vehicle.gap_z0_m;
     let band_m = match args.gap_band_mm {
         Some(mm) => mm * 1e-3,
-        None => DEFAULT_BAND_FRACTION * gap0,
+        None => model.default_gap_band_m(),
     };
     let controller = match (&args.controller_bin, args.controller) {
         (Some(bin), _) => Controller::Bin(bin.clone()),
@@ -62,5 +63,6 @@ pub fn run(args: MarginsArgs) -> Result<()> {
             .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get())),
         progress: !args.quiet,
         shard: args.shard,
+        overwrite: args.overwrite,
     })
 }

@@ -10,14 +10,25 @@ use crate::cli::{Cli, Command};
 use crate::ending::Ending;
 use anyhow::Result;
 
-/// Runs the command; how it ended is the process's exit status.
+/// Runs the command; how it ended is the process's exit status. Every command stops cleanly on
+/// [`maglev_shared::rt::STOP_SIGNALS`]: the long ones (`run`, `simulate`, `studies`, `margins`)
+/// end early with what they have written and 130; a short one finishes its output, then 130.
 pub fn run(cli: Cli) -> Result<Ending> {
+    maglev_shared::rt::install_stop_handler();
+    let ending = dispatch(cli)?;
+    Ok(match ending {
+        Ending::Ok if maglev_shared::rt::stop_requested() => Ending::Interrupted,
+        e => e,
+    })
+}
+
+fn dispatch(cli: Cli) -> Result<Ending> {
     let done = |r: Result<()>| r.map(|()| Ending::Ok);
     match cli.command {
         Command::Simulate(args) => simulate::run(*args),
         Command::Run(args) => run::run(*args),
         Command::Params(args) => done(params::run(args)),
-        Command::Studies(args) => done(crate::studies::run(&crate::studies::StudyConfig {
+        Command::Studies(args) => crate::studies::run(&crate::studies::StudyConfig {
             out: args.out,
             quick: args.quick,
             models: args.model.models(),
@@ -26,12 +37,13 @@ pub fn run(cli: Cli) -> Result<Ending> {
                 .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get())),
             progress: !args.quiet,
             shard: args.shard,
-        })),
-        Command::Margins(args) => done(margins::run(*args)),
+            overwrite: args.overwrite,
+        }),
+        Command::Margins(args) => margins::run(*args),
         Command::Contract(args) => done(contract::run(&args)),
         Command::Merge(args) => done(match crate::shard::command_of(&args.dirs)?.as_str() {
-            "margins" => crate::margins::merge(&args.dirs, &args.out),
-            _ => crate::studies::merge(&args.dirs, &args.out),
+            "margins" => crate::margins::merge(&args.dirs, &args.out, args.overwrite),
+            _ => crate::studies::merge(&args.dirs, &args.out, args.overwrite),
         }),
     }
 }

@@ -29,10 +29,9 @@ pub fn run(args: RunArgs) -> Result<Ending> {
     };
     // Everything is checked before anything is written.
     let mut cfg = config(&args, &scenario, &run_id)?;
-    let dir = RunDir::create(&args.out, args.output.overwrite)?;
+    let dir = RunDir::create(&args.out, args.output.overwrite, "run")?;
     dir.write_scenario(&scenario)?;
     cfg.latency_log = Some(dir.path("latency.hlog"));
-    maglev_shared::rt::install_stop_handler();
     // What runs killed with SIGKILL left (their ids never repeat, so nobody else would).
     let swept = maglev_shared::ipc::sweep_dead_runs();
     if !swept.is_empty() && !args.output.quiet {
@@ -59,8 +58,21 @@ pub fn run(args: RunArgs) -> Result<Ending> {
     };
     let clock = WallClock(cfg.waiting);
     let every = args.output.timeseries_every;
-    let (outcome, csv) = rig::run::run::<Ipc, _, _>(model, &cfg, clock, run_id, csv, every)
-        .context("the real-time run failed")?;
+    let (outcome, csv) = match rig::run::run::<Ipc, _, _>(model, &cfg, clock, run_id, csv, every) {
+        Ok(done) => done,
+        Err(rig::RigError::Interrupted { signal, stage }) => {
+            eprintln!(
+                "maglev-plant: interrupted by {signal} {stage}: nothing ran, nothing is written"
+            );
+            return Ok(Ending::Interrupted);
+        }
+        Err(e) => {
+            return Err(e).context(match cfg.pace {
+                rig::Pace::Realtime => "the real-time run failed",
+                rig::Pace::Lockstep => "the lockstep run failed",
+            })
+        }
+    };
     if let Some(w) = csv {
         dir.finish_timeseries(w)?;
     }
@@ -76,7 +88,10 @@ pub fn run(args: RunArgs) -> Result<Ending> {
     report.verdict = ending.name().into();
     report.exit_status = ending.code();
     dir.write_json("report.json", &report)?;
-    let out = dir.commit()?;
+    // Results that cannot be put in place are kept where they are; the verdict is still said.
+    let partial = dir.partial().to_path_buf();
+    let committed = dir.commit();
+    let out = committed.as_ref().map_or(partial, |out| out.clone());
     if !args.output.quiet {
         eprint!("{}", rig::report::table(&report));
         for p in plots.iter().filter_map(|p| p.file_name()) {
@@ -86,6 +101,7 @@ pub fn run(args: RunArgs) -> Result<Ending> {
     if let Some(w) = ending::unconverged_warning(&outcome.summary) {
         eprintln!("maglev-plant: {w}");
     }
+    committed?;
     if ending != Ending::Ok && !args.output.quiet {
         eprintln!(
             "maglev-plant: exit status {}: {}",

@@ -20,7 +20,7 @@ pub fn run(args: SimulateArgs) -> Result<Ending> {
     let duration = model.duration_s;
     // Everything is checked (the law, the emulated timing's faults) before anything is written.
     let mut lp = ClosedLoop::new(model)?;
-    let dir = RunDir::create(&args.out, args.output.overwrite)?;
+    let dir = RunDir::create(&args.out, args.output.overwrite, "simulate")?;
     dir.write_scenario(&scenario)?;
     let show = !args.output.quiet && std::io::stderr().is_terminal();
     let started = std::time::Instant::now();
@@ -37,7 +37,13 @@ pub fn run(args: SimulateArgs) -> Result<Ending> {
     if let (Some(row), Some(w)) = (observer.observe(lp.sim()), csv.as_mut()) {
         w.write(row).context(write)?;
     }
+    let mut interrupted = false;
     while !lp.finished() {
+        // A stop signal ends the crossing here; what ran is written (exit 130).
+        if maglev_shared::rt::stop_requested() {
+            interrupted = true;
+            break;
+        }
         lp.period();
         if let (Some(row), Some(w)) = (observer.observe(lp.sim()), csv.as_mut()) {
             w.write(row).context(write)?;
@@ -77,9 +83,16 @@ pub fn run(args: SimulateArgs) -> Result<Ending> {
     if let Some(w) = ending::unconverged_warning(&summary) {
         eprintln!("simulate: {w}");
     }
+    if interrupted && !args.output.quiet {
+        eprintln!(
+            "simulate: interrupted by {} at t = {:.3} s; the crossing so far is written",
+            maglev_shared::rt::stop_signal().unwrap_or("a signal"),
+            lp.sim().time_s()
+        );
+    }
     Ok(ending::of_crossing(
         &summary,
-        false,
+        interrupted,
         false,
         args.output.allow_contact,
     ))

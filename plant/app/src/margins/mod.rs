@@ -19,6 +19,8 @@ pub mod outputs;
 pub mod realtime;
 pub mod search;
 
+use crate::ending::{Ending, Interrupted};
+use crate::output::RunDir;
 use crate::shard::{self, Shard, ShardFile};
 use anyhow::{bail, Context, Result};
 use dimension::Dimension;
@@ -52,13 +54,12 @@ pub struct Plan {
 pub struct MarginsConfig {
     pub plan: Plan,
     pub out: PathBuf,
+    /// Replace a margins run already in `out`.
+    pub overwrite: bool,
     pub jobs: usize,
     pub progress: bool,
     pub shard: Option<Shard>,
 }
-
-/// The default gap band: ±50 % of the nominal gap.
-pub const DEFAULT_BAND_FRACTION: f64 = 0.5;
 
 /// Checks the plan before anything runs: a controlled car, a band within (0, h_z0).
 pub fn check(plan: &Plan) -> Result<Model> {
@@ -74,13 +75,6 @@ pub fn check(plan: &Plan) -> Result<Model> {
             plan.band.band_m * 1e3,
             gap0 * 1e3,
             gap0 * 1e3
-        );
-    }
-    if !(plan.tolerance > 0.0 && plan.tolerance < 1.0) {
-        bail!(
-            "--tolerance {:?} is outside (0, 1): it is the bisection's relative bracket width \
-             (a tolerance finer than a nanosecond of delay ends at the nanosecond)",
-            plan.tolerance
         );
     }
     if plan.dimensions.is_empty() {
@@ -154,6 +148,7 @@ fn search_one(
     let predicted = predicted(base, d)?;
     let mut n = 0;
     let s = search::bisect(d, &plan.scenario, predicted, plan.tolerance, |x| {
+        crate::ending::Interrupted::check()?;
         n += 1;
         let p = probe(plan, base, d, x, out, n)?;
         if progress {
@@ -181,6 +176,7 @@ fn confirm(
 ) -> Result<Vec<Confirmation>> {
     let mut runs = Vec::new();
     for factor in [SURVIVE_FACTOR, FAIL_FACTOR] {
+        crate::ending::Interrupted::check()?;
         let x = factor * margin;
         let s = d.apply(&plan.scenario, x, true);
         let mut discarded = Vec::new();
@@ -239,9 +235,14 @@ fn confirm(
     Ok(runs)
 }
 
-pub fn run(cfg: &MarginsConfig) -> Result<()> {
+/// The whole command: the searches, the confirmations and the outputs, written as a
+/// transaction ([`RunDir`]). A stop signal ends it after the probe under way: the dimensions
+/// done are written to `interrupted.json` (a shard file's shape) and it ends [`Ending::Interrupted`].
+pub fn run(cfg: &MarginsConfig) -> Result<Ending> {
     let plan = &cfg.plan;
     let base = check(plan)?;
+    let dir = RunDir::create(&cfg.out, cfg.overwrite, "margins")?;
+    let out = dir.partial().to_path_buf();
     // The faultless run must stay in the band, or there is no margin to find.
     let baseline = search::in_process(&plan.scenario, &plan.band, 0.0)?;
     if !baseline.survived {
@@ -266,8 +267,6 @@ pub fn run(cfg: &MarginsConfig) -> Result<()> {
         .enumerate()
         .filter(|(i, _)| cfg.shard.is_none_or(|s| s.takes(*i)))
         .collect();
-    std::fs::create_dir_all(&cfg.out)
-        .with_context(|| format!("cannot create {}", cfg.out.display()))?;
     if let Controller::External { run_id } = &plan.controller {
         eprintln!(
             "margins: each run waits for your controller on run id {run_id}: start it in a loop, \
@@ -281,22 +280,54 @@ pub fn run(cfg: &MarginsConfig) -> Result<()> {
         _ => 1,
     };
     let searches = crate::parallel::parallel(&mine, threads, "margins", false, |(_, d)| {
-        search_one(plan, &base, *d, &cfg.out, cfg.progress)
+        search_one(plan, &base, *d, &out, cfg.progress)
     })?;
     // The confirmations: one at a time, the machine to themselves.
     let mut results = Vec::new();
-    for ((_, d), (predicted, search)) in mine.iter().zip(searches) {
+    for ((i, d), searched) in mine.iter().zip(searches) {
+        let Some((predicted, search)) = searched else {
+            continue;
+        };
         let realtime = match (plan.realtime, search.threshold()) {
-            (true, Some(m)) => confirm(plan, *d, m, &cfg.out, cfg.progress)?,
+            (true, Some(m)) => match confirm(plan, *d, m, &out, cfg.progress) {
+                Err(e) if e.is::<Interrupted>() => break,
+                r => r?,
+            },
             _ => Vec::new(),
         };
-        results.push(DimensionResult {
-            dimension: *d,
-            predicted,
-            search,
-            realtime,
-        });
+        results.push((
+            *i,
+            DimensionResult {
+                dimension: *d,
+                predicted,
+                search,
+                realtime,
+            },
+        ));
     }
+    if let Err(stop) = Interrupted::check() {
+        let file = ShardFile {
+            command: "margins".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            plan: plan.clone(),
+            fingerprint: shard::fingerprint(&plan.dimensions),
+            shard: cfg.shard.map_or([0, 1], |s| [s.index, s.count]),
+            tasks: plan.dimensions.len(),
+            results,
+        };
+        let done = file.results.len();
+        let path = out.join(INTERRUPTED);
+        std::fs::write(&path, serde_json::to_string(&file)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        let at = dir.commit()?;
+        eprintln!(
+            "margins: {stop} after {done} of {} dimensions; what was done is in {}",
+            mine.len(),
+            at.join(INTERRUPTED).display()
+        );
+        return Ok(Ending::Interrupted);
+    }
+    let results: Vec<DimensionResult> = results.into_iter().map(|(_, r)| r).collect();
     if let Some(s) = cfg.shard {
         let file = ShardFile {
             command: "margins".into(),
@@ -307,9 +338,10 @@ pub fn run(cfg: &MarginsConfig) -> Result<()> {
             tasks: plan.dimensions.len(),
             results: mine.iter().map(|(i, _)| *i).zip(results).collect(),
         };
-        let path = cfg.out.join(s.file_name());
+        let path = out.join(s.file_name());
         std::fs::write(&path, serde_json::to_string(&file)? + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
+        dir.commit()?;
         eprintln!(
             "margins {}/{}: {} of {} dimensions in {:.0} s; merge with `maglev-plant merge DIR... --out DIR`",
             s.index,
@@ -318,16 +350,21 @@ pub fn run(cfg: &MarginsConfig) -> Result<()> {
             plan.dimensions.len(),
             started.elapsed().as_secs_f64()
         );
-        return Ok(());
+        return Ok(Ending::Ok);
     }
-    finish(&cfg.out, plan, &results)?;
+    finish(&out, plan, &results)?;
+    let at = dir.commit()?;
     eprintln!(
-        "margins: {} dimensions in {:.0} s",
+        "margins: {} dimensions in {:.0} s; results in {}",
         results.len(),
-        started.elapsed().as_secs_f64()
+        started.elapsed().as_secs_f64(),
+        at.display()
     );
-    Ok(())
+    Ok(Ending::Ok)
 }
+
+/// What an interrupted `margins` or `studies` leaves: the tasks done, as a shard file holds them.
+pub const INTERRUPTED: &str = "interrupted.json";
 
 /// The outputs of a whole job list, and the table.
 fn finish(out: &Path, plan: &Plan, results: &[DimensionResult]) -> Result<()> {
@@ -341,8 +378,10 @@ fn finish(out: &Path, plan: &Plan, results: &[DimensionResult]) -> Result<()> {
 
 /// Joins the shard files in `dirs` into the outputs of one unsharded run, in `out`. The
 /// real-time runs' directories stay in the shards'.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
+pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<()> {
     let (plan, results): (Plan, Vec<DimensionResult>) = shard::gather("margins", dirs)?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    finish(out, &plan, &results)
+    let dir = RunDir::create(out, overwrite, "merge")?;
+    finish(dir.partial(), &plan, &results)?;
+    dir.commit()?;
+    Ok(())
 }

@@ -89,6 +89,10 @@ pub fn run(
     // Its verdict is data: a lost controller or an unconverged solver still wrote its report
     // (the car's extremes are what is judged); only an error or an interruption is a failure.
     let verdict = o.status.code();
+    if verdict == Some(i32::from(Ending::Interrupted.code())) {
+        crate::ending::Interrupted::check()?;
+        bail!("the run in {} was interrupted from outside", out.display());
+    }
     let data = [Ending::Ok, Ending::ControllerLost, Ending::Unconverged]
         .iter()
         .any(|e| verdict == Some(i32::from(e.code())));

@@ -54,7 +54,13 @@ pub fn attach<S: Service>(
             if let Some((pid, status)) = ctl.exited_unattached() {
                 return Err(RigError::ControllerExited { pid, status });
             }
-            if monotonic_ns() > deadline || rt::stop_requested() {
+            if let Some(signal) = rt::stop_signal() {
+                return Err(RigError::Interrupted {
+                    signal,
+                    stage: "while waiting for a controller to attach",
+                });
+            }
+            if monotonic_ns() > deadline {
                 let detail = if ctl.refused > 0 {
                     format!(": {} greeting(s) refused (see above)", ctl.refused)
                 } else {

@@ -58,6 +58,11 @@ pub enum RigError {
         timeout_s: f64,
         detail: String,
     },
+    #[error("interrupted by {signal} {stage}")]
+    Interrupted {
+        signal: &'static str,
+        stage: &'static str,
+    },
     #[error("the controller (pid {pid}) exited during start-up: {status}")]
     ControllerExited { pid: u32, status: String },
     #[error("the controller stopped answering (no command for {0:?} in lockstep)")]

@@ -19,7 +19,9 @@ pub mod report;
 pub mod tasks;
 mod zn;
 
-use crate::parallel::parallel;
+use crate::ending::{Ending, Interrupted};
+use crate::output::RunDir;
+use crate::parallel::{all_done, parallel};
 use crate::shard::{self, Shard, ShardFile};
 use anyhow::{Context, Result};
 use jobs::{Group, Point};
@@ -39,6 +41,8 @@ pub struct StudyConfig {
     pub jobs: usize,
     pub progress: bool,
     pub shard: Option<Shard>,
+    /// Replace a studies run already in `out`.
+    pub overwrite: bool,
 }
 
 /// The settings that decide the task list (what a shard file records).
@@ -48,7 +52,12 @@ pub struct Plan {
     pub quick: bool,
 }
 
-pub fn run(cfg: &StudyConfig) -> Result<()> {
+/// The whole command, its outputs written as a transaction ([`RunDir`]). A stop signal ends it
+/// once the crossings under way are done: those done are written to `interrupted.json` (a shard
+/// file's shape) and it ends [`Ending::Interrupted`].
+pub fn run(cfg: &StudyConfig) -> Result<Ending> {
+    let dir = RunDir::create(&cfg.out, cfg.overwrite, "studies")?;
+    let out = dir.partial().to_path_buf();
     let plan = Plan {
         models: cfg.models.clone(),
         quick: cfg.quick,
@@ -67,9 +76,36 @@ pub fn run(cfg: &StudyConfig) -> Result<()> {
     let outcomes = parallel(&mine, cfg.jobs.max(1), &label, cfg.progress, |(_, t)| {
         t.run()
     })?;
-    std::fs::create_dir_all(&cfg.out)
-        .with_context(|| format!("cannot create {}", cfg.out.display()))?;
     let show = cfg.progress || std::io::stderr().is_terminal();
+    if let Err(stop) = Interrupted::check() {
+        let results: Vec<(usize, Outcome)> = mine
+            .iter()
+            .map(|(i, _)| *i)
+            .zip(outcomes)
+            .filter_map(|(i, o)| o.map(|o| (i, o)))
+            .collect();
+        let done = results.len();
+        let file = ShardFile {
+            command: "studies".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            plan,
+            fingerprint: shard::fingerprint(&all),
+            shard: cfg.shard.map_or([0, 1], |s| [s.index, s.count]),
+            tasks: all.len(),
+            results,
+        };
+        let path = out.join(crate::margins::INTERRUPTED);
+        std::fs::write(&path, serde_json::to_string(&file)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        let at = dir.commit()?;
+        eprintln!(
+            "{label}: {stop} after {done} of {} crossings; what was done is in {}",
+            mine.len(),
+            at.join(crate::margins::INTERRUPTED).display()
+        );
+        return Ok(Ending::Interrupted);
+    }
+    let outcomes = all_done(outcomes).context("a crossing was left undone")?;
     if let Some(s) = cfg.shard {
         let file = ShardFile {
             command: "studies".into(),
@@ -80,9 +116,10 @@ pub fn run(cfg: &StudyConfig) -> Result<()> {
             tasks: all.len(),
             results: mine.iter().map(|(i, _)| *i).zip(outcomes).collect(),
         };
-        let path = cfg.out.join(s.file_name());
+        let path = out.join(s.file_name());
         std::fs::write(&path, serde_json::to_string(&file)? + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
+        dir.commit()?;
         if show {
             eprintln!(
                 "{label}: {} of {} tasks in {:.0} s; merge with `maglev-plant merge DIR... --out DIR`",
@@ -91,9 +128,10 @@ pub fn run(cfg: &StudyConfig) -> Result<()> {
                 started.elapsed().as_secs_f64()
             );
         }
-        return Ok(());
+        return Ok(Ending::Ok);
     }
-    let claims = assemble(&cfg.out, &plan, &all, outcomes)?;
+    let claims = assemble(&out, &plan, &all, outcomes)?;
+    dir.commit()?;
     if show {
         eprintln!(
             "studies: {} crossings in {:.0} s; results in {}",
@@ -103,15 +141,16 @@ pub fn run(cfg: &StudyConfig) -> Result<()> {
         );
         print_claims(&claims);
     }
-    Ok(())
+    Ok(Ending::Ok)
 }
 
 /// Joins the shard files in `dirs` into the outputs of one unsharded run, in `out`.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
+pub fn merge(dirs: &[PathBuf], out: &Path, overwrite: bool) -> Result<()> {
     let (plan, outcomes): (Plan, Vec<Outcome>) = shard::gather("studies", dirs)?;
     let all = tasks::tasks(&plan.models, plan.quick);
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let claims = assemble(out, &plan, &all, outcomes)?;
+    let dir = RunDir::create(out, overwrite, "merge")?;
+    let claims = assemble(dir.partial(), &plan, &all, outcomes)?;
+    dir.commit()?;
     print_claims(&claims);
     Ok(())
 }
