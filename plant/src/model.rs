@@ -60,6 +60,9 @@ pub enum ModelError {
     },
 }
 
+/// The paper's gap band (m): see [`Model::default_gap_band_m`].
+pub const PAPER_GAP_BAND_M: f64 = 0.015;
+
 /// Refuse runs that could never finish (a typo in dt): 10⁹ steps is hours of work.
 const STEP_LIMIT: u64 = 1_000_000_000;
 
@@ -196,6 +199,17 @@ impl Model {
     /// `mass_kg`: the model the EMS law is designed on.
     pub fn magnet_plant(&self, mass_kg: f64) -> maglev_controller::ems::MagnetPlant {
         magnet_plant(&self.scenario, &self.vehicle, mass_kg)
+    }
+
+    /// The gap band a run is judged against when none is given (m): a gap that leaves
+    /// h_z0 ± this has failed (what `maglev-plant margins` measures against). The paper's gap is
+    /// unregulated and swings by more than ±10 mm over the flexible guideway, so its band is
+    /// ±15 mm (README, "Timing margins"); the EMS regulates its gap, so ±50 % of h_z0.
+    pub fn default_gap_band_m(&self) -> f64 {
+        match self.scenario.model {
+            ModelKind::Paper => PAPER_GAP_BAND_M,
+            ModelKind::Ems => 0.5 * self.vehicle.gap_z0_m,
+        }
     }
 
     /// Position along the guideway of magnet k (0 = front) at time t: the front magnet enters

@@ -8,6 +8,16 @@ use crate::simulation::{Simulation, StepReport};
 use maglev_shared::report::{SolverSummary, SpanSummary, Summary, VehicleSummary};
 use maglev_shared::scenario::VehicleKind;
 
+/// A magnet has left the rail when its gap opens past this multiple of h_z0 or closes through
+/// the rail by more than h_z0, or its lateral offset exceeds this multiple of h_z0: the force
+/// law (1/h², Eqs. 6–8) is nowhere near what a magnet that far off feels, and the skids would
+/// long have carried the car (the EMS lands at 2 h_z0).
+pub const RAIL_RANGE_FACTOR: f64 = 5.0;
+
+/// An acceleration no car (and nobody in it) survives, m/s²: 10 g. Counted only while no
+/// magnet touches: a landing's impact on the skids is the contact model's and a contact.
+pub const UNSURVIVABLE_M_PER_S2: f64 = 10.0 * 9.80665;
+
 /// The instantaneous car quantities behind a row and the maxima.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct CarReading {
@@ -54,6 +64,23 @@ impl CarReading {
         r.current_mean /= k;
         Some(r)
     }
+}
+
+/// Whether the car and its magnets are all finite numbers (the extremes fold NaN away, so they
+/// cannot tell).
+fn state_finite(sim: &Simulation) -> bool {
+    let car = sim.car();
+    let car_ok = car
+        .u
+        .iter()
+        .chain(&car.v)
+        .chain(&car.a)
+        .all(|x| x.is_finite());
+    car_ok
+        && sim
+            .magnets()
+            .iter()
+            .all(|m| m.gap_z_m.is_finite() && m.gamma.is_finite() && m.offset_y_m.is_finite())
 }
 
 /// One row of the time history: the car, its magnets' extremes, the solver, and the midspans of
@@ -183,6 +210,23 @@ impl Observer {
             if r.contact && !v.contact {
                 v.contact = true;
                 v.first_contact_s = Some(sim.time_s());
+            }
+            let t = sim.time_s();
+            if v.non_finite_at_s.is_none() && !state_finite(sim) {
+                v.non_finite_at_s = Some(t);
+            }
+            let h0 = sim.model().vehicle.gap_z0_m;
+            let range = RAIL_RANGE_FACTOR * h0;
+            let off_rail = r.gap_z_max > range
+                || r.gap_z_min < -h0
+                || r.offset_y_min < -range
+                || r.offset_y_max > range;
+            if v.left_rail_at_s.is_none() && off_rail {
+                v.left_rail_at_s = Some(t);
+            }
+            let lethal = r.a_v.max(r.a_l) > UNSURVIVABLE_M_PER_S2;
+            if v.unsurvivable_at_s.is_none() && lethal && !r.contact {
+                v.unsurvivable_at_s = Some(t);
             }
         }
         let g = sim.guideway();

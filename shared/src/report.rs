@@ -23,6 +23,17 @@ pub struct VehicleSummary {
     /// Fraction of magnet-periods whose commanded voltage was at the supply limit.
     #[serde(default)]
     pub saturated_fraction: f64,
+    /// Simulated time the car's state first stopped being finite (NaN or infinite), if it did:
+    /// nothing after it is physics, whatever the extremes above say.
+    #[serde(default)]
+    pub non_finite_at_s: Option<f64>,
+    /// Simulated time a magnet first left the model's physical range (its gap or lateral
+    /// offset beyond the range the force law covers): the car has left the rail.
+    #[serde(default)]
+    pub left_rail_at_s: Option<f64>,
+    /// Simulated time the car first had an acceleration no car survives, outside contact.
+    #[serde(default)]
+    pub unsurvivable_at_s: Option<f64>,
 }
 
 /// Maxima of absolute values at one span's midspan.
