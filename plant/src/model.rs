@@ -7,12 +7,13 @@ use crate::excitation::ground_motion::{GroundMotion, GroundMotionError};
 use crate::excitation::irregularity::{self, Irregularity, IrregularityError, IrregularityParams};
 use crate::excitation::record::{self, Record};
 use crate::magnet::MagnetModel;
+use crate::modules::ModuleParams;
 use maglev_controller::design::{self, Levitation, SetupError};
-use maglev_controller::ems::WEIGHTS;
+use maglev_controller::ems::{MODULE_WEIGHTS, WEIGHTS};
 use maglev_controller::{ControlLaw, LawError};
 use maglev_shared::messages::ControllerSetup;
 use maglev_shared::params::{
-    ControlParams, GuidewayParams, ModelKind, ParamError, VehicleParams, VehiclePreset,
+    CarKind, ControlParams, GuidewayParams, ModelKind, ParamError, VehicleParams, VehiclePreset,
 };
 use maglev_shared::scenario::{Scenario, ScenarioError, VehicleKind, EMBEDDED_RECORD};
 
@@ -31,6 +32,8 @@ pub struct Model {
     pub alignment: Irregularity,
     /// The controller's gain sheet, for a controlled vehicle.
     pub setup: Option<ControllerSetup>,
+    /// The module car's parameters (`car = "modules"`); `None` for the rigid car.
+    pub modules: Option<ModuleParams>,
     pub speed_m_per_s: f64,
     pub dt_s: f64,
     pub duration_s: f64,
@@ -59,9 +62,6 @@ pub enum ModelError {
         limit: u64,
     },
 }
-
-/// The paper's gap band (m): see [`Model::default_gap_band_m`].
-pub const PAPER_GAP_BAND_M: f64 = 0.015;
 
 /// Refuse runs that could never finish (a typo in dt): 10⁹ steps is hours of work.
 const STEP_LIMIT: u64 = 1_000_000_000;
@@ -155,12 +155,14 @@ impl Model {
         } else {
             Irregularity::none()
         };
+        let modules =
+            (scenario.car == CarKind::Modules).then(|| ModuleParams::of(scenario, &vehicle));
         let setup = match scenario.vehicle {
             VehicleKind::Mg1 | VehicleKind::Mg2 => Some(design::setup(
-                &vehicle,
+                &designed_for(&vehicle, modules.as_ref()),
                 &control,
                 scenario.dt_s,
-                &levitation(scenario, &vehicle),
+                &levitation(scenario, &vehicle, modules.as_ref()),
             )?),
             VehicleKind::MovingForce | VehicleKind::None => None,
         };
@@ -173,6 +175,7 @@ impl Model {
             irregularity,
             alignment,
             setup,
+            modules,
             speed_m_per_s: speed,
             dt_s: scenario.dt_s,
             duration_s,
@@ -201,14 +204,13 @@ impl Model {
         magnet_plant(&self.scenario, &self.vehicle, mass_kg)
     }
 
-    /// The gap band a run is judged against when none is given (m): a gap that leaves
-    /// h_z0 ± this has failed (what `maglev-plant margins` measures against). The paper's gap is
-    /// unregulated and swings by more than ±10 mm over the flexible guideway, so its band is
-    /// ±15 mm (README, "Timing margins"); the EMS regulates its gap, so ±50 % of h_z0.
+    /// Half-width of the band the gap is judged against by default: ±50 % of h_z0 for the
+    /// physical magnet; ±15 mm for the paper's, whose unregulated gap swings by more than
+    /// ±10 mm over the flexible guideway (README, "Timing margins").
     pub fn default_gap_band_m(&self) -> f64 {
         match self.scenario.model {
             ModelKind::Paper => PAPER_GAP_BAND_M,
-            ModelKind::Ems => 0.5 * self.vehicle.gap_z0_m,
+            ModelKind::Ems => EMS_GAP_BAND_FRACTION * self.vehicle.gap_z0_m,
         }
     }
 
@@ -219,20 +221,63 @@ impl Model {
     }
 }
 
-/// How the scenario's car levitates: the design the plant computes the gains from.
-fn levitation(scenario: &Scenario, vehicle: &VehicleParams) -> Levitation {
+/// The paper's default gap band (m), see [`Model::default_gap_band_m`].
+pub const PAPER_GAP_BAND_M: f64 = 0.015;
+/// The physical magnet's default gap band, as a fraction of h_z0.
+pub const EMS_GAP_BAND_FRACTION: f64 = 0.5;
+
+/// How the scenario's car levitates: the design the plant computes the gains from. On the
+/// module car each magnet's loop is designed for its module: the module's mass per magnet, with
+/// its share of the air spring's stiffness to a body that, at the loop's frequencies, barely
+/// moves (docs/MODEL.md §10.3).
+fn levitation(
+    scenario: &Scenario,
+    vehicle: &VehicleParams,
+    modules: Option<&ModuleParams>,
+) -> Levitation {
     match scenario.model {
         ModelKind::Paper => Levitation::PaperPi,
         ModelKind::Ems => Levitation::Ems {
-            magnet: magnet_plant(
-                scenario,
-                vehicle,
-                vehicle.total_mass_kg() / vehicle.magnets as f64,
-            ),
-            weights: scenario.ems_weights.unwrap_or(WEIGHTS),
+            magnet: match modules {
+                None => magnet_plant(
+                    scenario,
+                    vehicle,
+                    vehicle.total_mass_kg() / vehicle.magnets as f64,
+                ),
+                Some(p) => module_magnet_plant(scenario, vehicle, p),
+            },
+            weights: scenario.ems_weights.unwrap_or(match modules {
+                None => WEIGHTS,
+                Some(_) => MODULE_WEIGHTS,
+            }),
             design_period_s: scenario.design_period_s.unwrap_or(scenario.dt_s),
+            groups: modules.map_or(1, |p| p.count as u32),
         },
     }
+}
+
+/// The vehicle the lateral and yaw laws are designed for: the module car's yaw inertia is its
+/// body's and its modules' (the paper's I_T is the rigid car's).
+fn designed_for(vehicle: &VehicleParams, modules: Option<&ModuleParams>) -> VehicleParams {
+    match modules {
+        None => *vehicle,
+        Some(p) => VehicleParams {
+            inertia_kgm2: p.yaw_inertia_kgm2(),
+            ..*vehicle
+        },
+    }
+}
+
+/// One magnet of a module at its operating point: the module's mass per magnet, the air
+/// spring's stiffness per magnet added to the gap stiffness (the body held).
+pub fn module_magnet_plant(
+    scenario: &Scenario,
+    v: &VehicleParams,
+    p: &ModuleParams,
+) -> maglev_controller::ems::MagnetPlant {
+    let mut plant = magnet_plant(scenario, v, p.magnet_mass_kg());
+    plant.force_per_gap += p.spring.vertical_n_per_m / p.per_module as f64;
+    plant
 }
 
 fn magnet_plant(

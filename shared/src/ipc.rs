@@ -149,6 +149,11 @@ pub struct Qos {
 /// peer's ports are cleaned before a restart, so only live processes can hold them.
 pub const MAX_PORTS: usize = 16;
 
+/// Telemetry samples each reader's buffer holds before the oldest is overwritten.
+pub const TELEMETRY_BUFFER: usize = 512;
+/// Readers the telemetry channel admits at once (viewers, recorders).
+pub const TELEMETRY_READERS: usize = 8;
+
 pub fn qos(channel: Channel) -> Qos {
     let (history, buffer) = match channel {
         // The controller must answer the newest sample only.
@@ -162,12 +167,20 @@ pub fn qos(channel: Channel) -> Qos {
         Channel::Wake => (0, 1),
         // The whole schedule is sent at once, just before the setup.
         Channel::Control => (0, 64),
+        // 51 ms at 10 kHz: a viewer that reads every few milliseconds loses nothing, one that
+        // falls further behind loses its oldest samples, and the plant never waits.
+        Channel::Telemetry => (0, TELEMETRY_BUFFER),
+    };
+    let (max_publishers, max_subscribers) = match channel {
+        // The plant alone publishes it; a few onlookers at once (each buffer is shared memory).
+        Channel::Telemetry => (1, TELEMETRY_READERS),
+        _ => (MAX_PORTS, MAX_PORTS),
     };
     Qos {
         history,
         buffer,
-        max_publishers: MAX_PORTS,
-        max_subscribers: MAX_PORTS,
+        max_publishers,
+        max_subscribers,
     }
 }
 
@@ -376,6 +389,32 @@ pub fn node_states<S: Service>(run: &RunId) -> Result<(usize, usize), IpcError> 
         source,
     })?;
     Ok((alive, dead))
+}
+
+/// Whether the node `peer` of the run is alive (`Some(true)`), dead (`Some(false)`: its
+/// process is gone, its files not yet cleaned) or not listed at all (`None`: gone and cleaned).
+/// Onlookers (a viewer) are nodes of the run too, so a peer is checked by its id, never by
+/// counting nodes.
+pub fn node_alive<S: Service>(run: &RunId, peer: &PeerId) -> Result<Option<bool>, IpcError> {
+    use iceoryx2::node::NodeView;
+    let mut found = None;
+    IpcNode::<S>::list(&run.iceoryx_config(), |state| {
+        match &state {
+            NodeState::Alive(v) if v.id() == peer => found = Some(true),
+            NodeState::Dead(v) if v.id() == peer => found = Some(false),
+            _ => {}
+        }
+        if found.is_some() {
+            CallbackProgression::Stop
+        } else {
+            CallbackProgression::Continue
+        }
+    })
+    .map_err(|source| IpcError::List {
+        run: run.to_string(),
+        source,
+    })?;
+    Ok(found)
 }
 
 /// Counts the run's nodes that iceoryx2 reports dead (a killed peer), cleaning none up. A node

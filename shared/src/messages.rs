@@ -54,6 +54,10 @@ pub struct StateSample {
     pub t_sim_s: f64,
     /// CLOCK_MONOTONIC when the plant sent it (ns); 0 offline.
     pub sent_ns: u64,
+    /// CLOCK_MONOTONIC of the next period's start on the plant's schedule (ns): a controller
+    /// may sleep until shortly before it instead of polling; 0 when there is no schedule
+    /// (lockstep, offline).
+    pub next_ns: u64,
     /// Number of valid entries in `magnet`.
     pub magnets: u32,
     pub _reserved: u32,
@@ -67,6 +71,7 @@ impl Default for StateSample {
             seq: 0,
             t_sim_s: 0.0,
             sent_ns: 0,
+            next_ns: 0,
             magnets: 0,
             _reserved: 0,
             car: CarSample::default(),
@@ -166,6 +171,11 @@ pub struct ControllerSetup {
     pub gap_y0_m: f64,
     /// Magnet offsets d_k from the car's midpoint (m, forward positive).
     pub offset_m: [f64; MAX_MAGNETS],
+    /// The rigid frames the magnets are mounted on: the K magnets in this many contiguous groups
+    /// of K/groups, front to back, each group's EMS integrals over its own frame's heave and
+    /// pitch. 1: one rigid car (`--car rigid`); the levitation modules (`--car modules`).
+    pub groups: u32,
+    pub _reserved_groups: u32,
 }
 
 impl Default for ControllerSetup {
@@ -194,6 +204,8 @@ impl Default for ControllerSetup {
             yaw_rate_gain: 0.0,
             gap_y0_m: 0.0,
             offset_m: [0.0; MAX_MAGNETS],
+            groups: 1,
+            _reserved_groups: 0,
         }
     }
 }

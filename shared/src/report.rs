@@ -34,6 +34,21 @@ pub struct VehicleSummary {
     /// Simulated time the car first had an acceleration no car survives, outside contact.
     #[serde(default)]
     pub unsurvivable_at_s: Option<f64>,
+    /// The module car's body: Sperling's ride index W_z, the largest of its front end, midpoint
+    /// and rear end (docs/MODEL.md §10.5); absent for the rigid car.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sperling_wz: Option<f64>,
+}
+
+/// One levitation module's extremes over a run (`--car modules`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ModuleSummary {
+    /// Smallest and largest gap of its magnets (m).
+    pub gap_z_min: f64,
+    pub gap_z_max: f64,
+    /// Largest |vertical| acceleration of its magnets' points (m/s²) and of its lateral motion.
+    pub a_z_max: f64,
+    pub a_y_max: f64,
 }
 
 /// Maxima of absolute values at one span's midspan.
@@ -72,6 +87,9 @@ pub struct Summary {
     pub solver: SolverSummary,
     pub duration_s: f64,
     pub dt_s: f64,
+    /// The module car's modules, front first (`--car modules`); absent for the rigid car.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub modules: Vec<ModuleSummary>,
 }
 
 /// The loop's timing over a real-time run (`report.json` → `"loop"`), times in ns.
@@ -90,6 +108,20 @@ pub struct LoopReport {
     pub late_wakeups: u64,
     /// Misses in periods where the plant woke in time: the loop's own misses.
     pub misses_excluding_late_wakeups: u64,
+    /// Every deadline miss attributed to one cause ([`crate::telemetry::MissCause`] names):
+    /// the values sum to `deadline_misses`; each miss is a row of `misses.csv`.
+    #[serde(default)]
+    pub misses_by_cause: BTreeMap<String, u64>,
+    /// Commands whose controller stamps (`received_ns`, `sent_ns`) were absent, zero, out of
+    /// order or in the future: their legs are reported unknown, never negative.
+    #[serde(default)]
+    pub unknown_stamps: u64,
+    /// Telemetry samples published, and those that could not be (no slot: a reader holding
+    /// every sample it was lent); the loop never waits for a reader.
+    #[serde(default)]
+    pub telemetry_published: u64,
+    #[serde(default)]
+    pub telemetry_failed: u64,
     /// When a command takes effect (`arrival`, `period-start`, `next-period`).
     #[serde(default)]
     pub command_timing: String,

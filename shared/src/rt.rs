@@ -87,6 +87,17 @@ pub fn request_realtime(priority: i32, dma_latency: bool, out: &mut RtOutcome) -
     }
 }
 
+/// Puts the calling thread on the default scheduler at its inherited nice value (a thread of
+/// a SCHED_FIFO process whose work has no deadline, and whose children must not inherit the
+/// real-time policy). Best effort.
+pub fn normal_this_thread() {
+    let normal = libc::sched_param { sched_priority: 0 };
+    // SAFETY: acts on the calling thread only.
+    unsafe {
+        libc::sched_setscheduler(0, libc::SCHED_OTHER, &normal);
+    }
+}
+
 /// The first stop signal that arrived (0: none).
 static STOP: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(0);
 

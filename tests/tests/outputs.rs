@@ -26,8 +26,6 @@ fn an_out_holding_a_run_is_refused_a_failed_start_touches_nothing_and_overwrite_
     let out = base.join("run");
     let o = run_into(&out, "0.3", &[]);
     assert!(o.status.success(), "{}", stderr(&o));
-    // A stale plot of an earlier fault run, planted: --overwrite must not keep it.
-    std::fs::write(out.join("fault-1-controller_lost.svg"), "<svg/>").unwrap();
     let before = files_of(&out);
     let o = run_into(&out, "0.3", &[]);
     assert_eq!(o.status.code(), Some(1));
@@ -48,13 +46,24 @@ fn an_out_holding_a_run_is_refused_a_failed_start_touches_nothing_and_overwrite_
         files_of(&out) == before,
         "a refused or failed run touched the earlier one"
     );
+    // A file the run did not write, beside its results: the run and more is never replaced.
+    std::fs::write(out.join("fault-1-controller_lost.svg"), "<svg/>").unwrap();
+    let o = run_into(&out, "0.3", &["--overwrite"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("`fault-1-controller_lost.svg`") && stderr(&o).contains("not replaced"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(out.join("fault-1-controller_lost.svg").is_file());
+    std::fs::remove_file(out.join("fault-1-controller_lost.svg")).unwrap();
     let o = run_into(&out, "0.3", &["--overwrite"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(
-        !out.join("fault-1-controller_lost.svg").exists(),
-        "not replaced whole"
-    );
     assert!(out.join("report.json").is_file() && out.join("timeseries.csv").is_file());
+    assert!(
+        files_of(&out) != before,
+        "replaced by the new run (its run id and times differ)"
+    );
     // Nothing beside it: no partial or replaced directory left.
     let beside: Vec<_> = std::fs::read_dir(&base).unwrap().flatten().collect();
     assert_eq!(beside.len(), 1, "{beside:?}");

@@ -9,8 +9,14 @@ use std::process::ExitCode;
 pub enum Ending {
     /// Completed with the car flying (or a command other than a run that succeeded).
     Ok,
-    /// Stopped by SIGINT or SIGTERM; the results of what ran are written.
+    /// Stopped by a stop signal; the results of what ran are written.
     Interrupted,
+    /// The state stopped being finite numbers: nothing after it is physics.
+    NonFinite,
+    /// A magnet left the range the model's force law covers: the car has left the rail.
+    LeftRail,
+    /// An acceleration no car survives, outside contact.
+    Unsurvivable,
     /// The car touched (its gap closed, or an EMS car landed on its skids).
     Contact,
     /// The controller was lost (killed, crashed, stalled) and no controller took over.
@@ -50,16 +56,22 @@ impl Ending {
             Self::Contact => 3,
             Self::Unconverged => 4,
             Self::ControllerLost => 5,
+            Self::NonFinite => 6,
+            Self::LeftRail => 7,
+            Self::Unsurvivable => 8,
             Self::Interrupted => 130,
         }
     }
 
     /// Every ending with its code and meaning, for `--help` and the README.
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 8] = [
         Self::Ok,
         Self::Contact,
         Self::Unconverged,
         Self::ControllerLost,
+        Self::NonFinite,
+        Self::LeftRail,
+        Self::Unsurvivable,
         Self::Interrupted,
     ];
 
@@ -71,6 +83,9 @@ impl Ending {
             Self::Unconverged => "unconverged",
             Self::ControllerLost => "controller_lost",
             Self::Interrupted => "interrupted",
+            Self::NonFinite => "non_finite",
+            Self::LeftRail => "left_rail",
+            Self::Unsurvivable => "unsurvivable",
         }
     }
 
@@ -80,6 +95,13 @@ impl Ending {
             Self::Contact => "the car touched (0 with --allow-contact)",
             Self::Unconverged => "the solver did not converge in more than 0.1 % of steps",
             Self::ControllerLost => "the controller was lost and never recovered",
+            Self::NonFinite => {
+                "the state stopped being finite (NaN or infinite): nothing after it is physics"
+            }
+            Self::LeftRail => {
+                "a magnet left the model's physical range (gap or offset beyond 5 h_z0, or through the rail): the car has left the rail"
+            }
+            Self::Unsurvivable => "an acceleration above 10 g outside contact: no car survives it",
             Self::Interrupted => {
                 "interrupted (SIGINT, SIGTERM, SIGHUP, SIGQUIT or SIGUSR1); the results so far are written"
             }
@@ -103,8 +125,15 @@ pub fn of_crossing(
     lost: bool,
     allow_contact: bool,
 ) -> Ending {
+    let v = &summary.vehicle;
     if interrupted {
         Ending::Interrupted
+    } else if v.non_finite_at_s.is_some() {
+        Ending::NonFinite
+    } else if v.left_rail_at_s.is_some() {
+        Ending::LeftRail
+    } else if v.unsurvivable_at_s.is_some() {
+        Ending::Unsurvivable
     } else if summary.vehicle.contact && !allow_contact {
         Ending::Contact
     } else if lost {
@@ -160,5 +189,12 @@ mod tests {
         assert_eq!(of_crossing(&s, false, false, true), Ending::Unconverged);
         s.solver.unconverged_steps = 1;
         assert_eq!(of_crossing(&s, false, false, true), Ending::Ok);
+        s.vehicle.unsurvivable_at_s = Some(0.5);
+        assert_eq!(of_crossing(&s, false, true, false), Ending::Unsurvivable);
+        s.vehicle.left_rail_at_s = Some(0.6);
+        assert_eq!(of_crossing(&s, false, true, true), Ending::LeftRail);
+        s.vehicle.non_finite_at_s = Some(0.7);
+        assert_eq!(of_crossing(&s, false, true, false), Ending::NonFinite);
+        assert_eq!(of_crossing(&s, true, true, false), Ending::Interrupted);
     }
 }

@@ -57,8 +57,12 @@ pub fn run(args: RunArgs) -> Result<Ending> {
         Some(dir.timeseries_writer()?)
     };
     let clock = WallClock(cfg.waiting);
-    let every = args.output.timeseries_every;
-    let (outcome, csv) = match rig::run::run::<Ipc, _, _>(model, &cfg, clock, run_id, csv, every) {
+    let outputs = rig::run::Outputs {
+        timeseries: csv,
+        every: args.output.timeseries_every,
+        misses: Some(Box::new(dir.writer("misses.csv")?)),
+    };
+    let (outcome, csv) = match rig::run::run::<Ipc, _, _>(model, &cfg, clock, run_id, outputs) {
         Ok(done) => done,
         Err(rig::RigError::Interrupted { signal, stage }) => {
             eprintln!(
@@ -101,14 +105,22 @@ pub fn run(args: RunArgs) -> Result<Ending> {
     if let Some(w) = ending::unconverged_warning(&outcome.summary) {
         eprintln!("maglev-plant: {w}");
     }
-    committed?;
-    if ending != Ending::Ok && !args.output.quiet {
+    if committed.is_err() {
+        // Exit 1 (the results are not where asked), but the run's own verdict is said.
+        eprintln!(
+            "maglev-plant: the run's verdict: {} ({}: {})",
+            ending.name(),
+            ending.code(),
+            ending.meaning()
+        );
+    } else if ending != Ending::Ok && !args.output.quiet {
         eprintln!(
             "maglev-plant: exit status {}: {}",
             ending.code(),
             ending.meaning()
         );
     }
+    committed?;
     Ok(ending)
 }
 
@@ -150,15 +162,21 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
         .iter()
         .map(|f| f.parse::<Fault>())
         .collect::<Result<Vec<_>, _>>()?;
-    // The controller receives its whole schedule at once; more than the control channel holds
-    // would be lost silently.
+    refuse_faults_that_cannot_act(args, &faults)?;
+    // A controller told to carry out its faults receives its whole schedule at once; more than
+    // the control channel holds would be lost silently. Only then are directives sent: faults
+    // the plant carries out (the default) or emulates (lockstep) have no such cap.
+    let directed = args.pace == PaceArg::Realtime && args.fault_side == FaultSideArg::Controller;
     let carried = faults
         .iter()
         .filter(|f| f.directive(0, scenario.dt_s, 0).is_some())
         .count();
     let room = maglev_shared::ipc::qos(maglev_shared::contract::Channel::Control).buffer;
-    if carried > room {
-        bail!("{carried} faults for the controller to carry out; a run takes at most {room}");
+    if directed && carried > room {
+        bail!(
+            "{carried} faults for the controller to carry out (--fault-side controller); a run \
+             takes at most {room} (with --fault-side plant, the default, there is no such cap)"
+        );
     }
     if args.lost_after == 0 {
         bail!("--lost-after must be at least 1");
@@ -199,7 +217,7 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
             },
         },
         controller: controller_source(args, run_id),
-        notify: args.controller_wait == ControllerWaitArg::Event
+        notify: controller_wait(args) == ControllerWaitArg::Event
             || args.controller == ControllerArg::External,
         plant_core: (!args.no_pin).then_some(args.plant_core),
         controller_core: (!args.no_pin).then_some(args.controller_core),
@@ -224,6 +242,47 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
             FaultSideArg::Plant => FaultSide::Plant,
             FaultSideArg::Controller => FaultSide::Controller,
         },
+        allow_contact: args.output.allow_contact,
+    })
+}
+
+/// `kill` and `restart` act on a process: refused up front where they could not act, with
+/// the reason, instead of a run that reports them done or waits out its timeout.
+fn refuse_faults_that_cannot_act(args: &RunArgs, faults: &[Fault]) -> Result<()> {
+    let process = |f: &&Fault| matches!(f, Fault::Kill { .. } | Fault::Restart { .. });
+    let Some(f) = faults.iter().find(process) else {
+        return Ok(());
+    };
+    let name = if matches!(f, Fault::Kill { .. }) {
+        "kill"
+    } else {
+        "restart"
+    };
+    if args.pace == PaceArg::Lockstep {
+        bail!(
+            "--fault {name}@… needs --pace realtime: in lockstep the plant waits for every \
+             command, so a killed controller stops the run (after --lockstep-timeout-s) instead \
+             of being survived by the backup law, and there is no wall-clock moment to restart it"
+        );
+    }
+    if args.controller == ControllerArg::External
+        && faults.iter().any(|f| matches!(f, Fault::Restart { .. }))
+    {
+        bail!(
+            "--fault restart@… needs a controller the plant starts (not --controller external): \
+             the plant cannot start again a process it did not start (kill@… can act on it)"
+        );
+    }
+    Ok(())
+}
+
+/// How the spawned controller waits: as asked, else paced with --rt (it may then run SCHED_FIFO)
+/// and spinning without.
+fn controller_wait(args: &RunArgs) -> ControllerWaitArg {
+    args.controller_wait.unwrap_or(if args.rt {
+        ControllerWaitArg::Paced
+    } else {
+        ControllerWaitArg::Spin
     })
 }
 
@@ -236,9 +295,10 @@ fn controller_source(args: &RunArgs, run_id: &RunId) -> ControllerSource {
         "--run-id".to_string(),
         run_id.to_string(),
         "--wait".into(),
-        match args.controller_wait {
+        match controller_wait(args) {
             ControllerWaitArg::Spin => "spin".into(),
             ControllerWaitArg::Event => "event".into(),
+            ControllerWaitArg::Paced => "paced".into(),
         },
         "--connect-timeout-s".into(),
         args.connect_timeout_s.as_secs_f64().to_string(),
@@ -250,9 +310,9 @@ fn controller_source(args: &RunArgs, run_id: &RunId) -> ControllerSource {
         a.extend(["--core".into(), args.controller_core.to_string()]);
     }
     // A busy-polling SCHED_FIFO controller never sleeps, so the kernel's RT throttling (95 % of
-    // each second) stops it for 50 ms a second: measured here, ~45 misses a second at 1 kHz.
-    // Only a controller that sleeps on events gets SCHED_FIFO.
-    if args.rt && args.controller_wait == ControllerWaitArg::Event {
+    // each second) stops it for 50 ms a second (docs/LATENCY.md): only a controller that sleeps
+    // (on events, or paced until shortly before each sample) gets SCHED_FIFO.
+    if args.rt && controller_wait(args) != ControllerWaitArg::Spin {
         a.extend([
             "--rt".into(),
             "--rt-priority".into(),
