@@ -511,7 +511,11 @@ fn latency_md_tables_are_the_committed_runs_reports() {
     let causes = |l: &serde_json::Value| -> String {
         let by = l["misses_by_cause"].as_object().unwrap();
         let sum: u64 = by.values().map(|v| v.as_u64().unwrap()).sum();
-        assert_eq!(sum, l["deadline_misses"].as_u64().unwrap(), "every miss attributed");
+        assert_eq!(
+            sum,
+            l["deadline_misses"].as_u64().unwrap(),
+            "every miss attributed"
+        );
         let named: Vec<String> = by
             .iter()
             .filter(|(_, v)| v.as_u64() != Some(0))

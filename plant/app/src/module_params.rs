@@ -71,8 +71,10 @@ impl ModulesReport {
         let loop_modes = loops
             .iter()
             .filter_map(|l| {
-                let s =
-                    maglev_controller::sampled::as_continuous(&l.significant_poles(m.dt_s), m.dt_s);
+                // A loop whose poles the eigen solver could not find has no least-damped mode
+                // to show here.
+                let z = l.significant_poles(m.dt_s).ok()?;
+                let s = maglev_controller::sampled::as_continuous(&z, m.dt_s);
                 let least = s
                     .into_iter()
                     .filter(|s| s.im.abs() > 1e-9)

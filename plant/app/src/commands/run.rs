@@ -30,10 +30,9 @@ pub fn run(args: RunArgs) -> Result<Ending> {
     // Everything is checked before anything is written.
     let mut cfg = config(&args, &scenario, &run_id)?;
     let viewer_bin = args.scope.then(super::viewer::sibling_binary).transpose()?;
-    let dir = RunDir::create(&args.out, args.output.overwrite)?;
+    let dir = RunDir::create(&args.out, args.output.overwrite, "run")?;
     dir.write_scenario(&scenario)?;
     cfg.latency_log = Some(dir.path("latency.hlog"));
-    maglev_shared::rt::install_stop_handler();
     // What runs killed with SIGKILL left (their ids never repeat, so nobody else would).
     let swept = maglev_shared::ipc::sweep_dead_runs();
     if !swept.is_empty() && !args.output.quiet {
@@ -69,8 +68,21 @@ pub fn run(args: RunArgs) -> Result<Ending> {
         Some(bin) => Some(super::viewer::start(bin, &args, &run_id)?),
         None => None,
     };
-    let (outcome, csv) = rig::run::run::<Ipc, _, _>(model, &cfg, clock, run_id, outputs)
-        .context("the real-time run failed")?;
+    let (outcome, csv) = match rig::run::run::<Ipc, _, _>(model, &cfg, clock, run_id, outputs) {
+        Ok(done) => done,
+        Err(rig::RigError::Interrupted { signal, stage }) => {
+            eprintln!(
+                "maglev-plant: interrupted by {signal} {stage}: nothing ran, nothing is written"
+            );
+            return Ok(Ending::Interrupted);
+        }
+        Err(e) => {
+            return Err(e).context(match cfg.pace {
+                rig::Pace::Realtime => "the real-time run failed",
+                rig::Pace::Lockstep => "the lockstep run failed",
+            })
+        }
+    };
     if let Some(w) = csv {
         dir.finish_timeseries(w)?;
     }
@@ -86,7 +98,10 @@ pub fn run(args: RunArgs) -> Result<Ending> {
     report.verdict = ending.name().into();
     report.exit_status = ending.code();
     dir.write_json("report.json", &report)?;
-    let out = dir.commit()?;
+    // Results that cannot be put in place are kept where they are; the verdict is still said.
+    let partial = dir.partial().to_path_buf();
+    let committed = dir.commit();
+    let out = committed.as_ref().map_or(partial, |out| out.clone());
     if !args.output.quiet {
         eprint!("{}", rig::report::table(&report));
         for p in plots.iter().filter_map(|p| p.file_name()) {
@@ -96,13 +111,22 @@ pub fn run(args: RunArgs) -> Result<Ending> {
     if let Some(w) = ending::unconverged_warning(&outcome.summary) {
         eprintln!("maglev-plant: {w}");
     }
-    if ending != Ending::Ok && !args.output.quiet {
+    if committed.is_err() {
+        // Exit 1 (the results are not where asked), but the run's own verdict is said.
+        eprintln!(
+            "maglev-plant: the run's verdict: {} ({}: {})",
+            ending.name(),
+            ending.code(),
+            ending.meaning()
+        );
+    } else if ending != Ending::Ok && !args.output.quiet {
         eprintln!(
             "maglev-plant: exit status {}: {}",
             ending.code(),
             ending.meaning()
         );
     }
+    committed?;
     Ok(ending)
 }
 
@@ -144,15 +168,21 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
         .iter()
         .map(|f| f.parse::<Fault>())
         .collect::<Result<Vec<_>, _>>()?;
-    // The controller receives its whole schedule at once; more than the control channel holds
-    // would be lost silently.
+    refuse_faults_that_cannot_act(args, &faults)?;
+    // A controller told to carry out its faults receives its whole schedule at once; more than
+    // the control channel holds would be lost silently. Only then are directives sent: faults
+    // the plant carries out (the default) or emulates (lockstep) have no such cap.
+    let directed = args.pace == PaceArg::Realtime && args.fault_side == FaultSideArg::Controller;
     let carried = faults
         .iter()
         .filter(|f| f.directive(0, scenario.dt_s, 0).is_some())
         .count();
     let room = maglev_shared::ipc::qos(maglev_shared::contract::Channel::Control).buffer;
-    if carried > room {
-        bail!("{carried} faults for the controller to carry out; a run takes at most {room}");
+    if directed && carried > room {
+        bail!(
+            "{carried} faults for the controller to carry out (--fault-side controller); a run \
+             takes at most {room} (with --fault-side plant, the default, there is no such cap)"
+        );
     }
     if args.lost_after == 0 {
         bail!("--lost-after must be at least 1");
@@ -220,6 +250,36 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
         },
         allow_contact: args.output.allow_contact,
     })
+}
+
+/// `kill` and `restart` act on a process: refused up front where they could not act, with
+/// the reason, instead of a run that reports them done or waits out its timeout.
+fn refuse_faults_that_cannot_act(args: &RunArgs, faults: &[Fault]) -> Result<()> {
+    let process = |f: &&Fault| matches!(f, Fault::Kill { .. } | Fault::Restart { .. });
+    let Some(f) = faults.iter().find(process) else {
+        return Ok(());
+    };
+    let name = if matches!(f, Fault::Kill { .. }) {
+        "kill"
+    } else {
+        "restart"
+    };
+    if args.pace == PaceArg::Lockstep {
+        bail!(
+            "--fault {name}@… needs --pace realtime: in lockstep the plant waits for every \
+             command, so a killed controller stops the run (after --lockstep-timeout-s) instead \
+             of being survived by the backup law, and there is no wall-clock moment to restart it"
+        );
+    }
+    if args.controller == ControllerArg::External
+        && faults.iter().any(|f| matches!(f, Fault::Restart { .. }))
+    {
+        bail!(
+            "--fault restart@… needs a controller the plant starts (not --controller external): \
+             the plant cannot start again a process it did not start (kill@… can act on it)"
+        );
+    }
+    Ok(())
 }
 
 /// How the spawned controller waits: as asked, else paced with --rt (it may then run SCHED_FIFO)
