@@ -348,9 +348,9 @@ fn latency(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
         "Round trip",
         &format!(
             "{}\n1 kHz, {rounds} interleaved rounds × {seconds} s per variant (back to back: half that), merged; plant/ping on core 0, controller/pong on core 1; {} B sample out, {} B command back.\n\n{}\nThe loop variants' misses by cause (report.json → loop.misses_by_cause):\n\n{}",
+            rt.table(),
             std::mem::size_of::<maglev_shared::messages::StateSample>(),
             std::mem::size_of::<maglev_shared::messages::Command>(),
-            rt.table(),
             rt.ratio_table(),
             rt.cause_table()
         ),

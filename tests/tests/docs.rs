@@ -511,7 +511,11 @@ fn latency_md_tables_are_the_committed_runs_reports() {
     let causes = |l: &serde_json::Value| -> String {
         let by = l["misses_by_cause"].as_object().unwrap();
         let sum: u64 = by.values().map(|v| v.as_u64().unwrap()).sum();
-        assert_eq!(sum, l["deadline_misses"].as_u64().unwrap(), "every miss attributed");
+        assert_eq!(
+            sum,
+            l["deadline_misses"].as_u64().unwrap(),
+            "every miss attributed"
+        );
         let named: Vec<String> = by
             .iter()
             .filter(|(_, v)| v.as_u64() != Some(0))
@@ -567,4 +571,69 @@ fn latency_md_tables_are_the_committed_runs_reports() {
             "docs/LATENCY.md's block {name} should be:\n{table}"
         );
     }
+}
+
+/// docs/VIEWER.md's names and figures are the viewer's: its subprotocols, topic, schema and
+/// encoding, the recording's chunk size, and the crates it adds to what the plant builds.
+#[test]
+fn viewer_md_states_the_viewers_constants() {
+    use maglev_scope::{cdr, foxglove, record};
+    let doc = std::fs::read_to_string(root().join("docs/VIEWER.md")).unwrap();
+    let subprotocols = foxglove::SUBPROTOCOLS
+        .iter()
+        .map(|p| format!("`{p}`"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let topic = format!(
+        "`{}`, encoding `cdr`, schema `{}` (`ros2msg`)",
+        cdr::TOPIC,
+        cdr::SCHEMA_NAME
+    );
+    for (name, want) in [
+        ("viewer subprotocols", subprotocols),
+        ("viewer topic", topic),
+        ("viewer chunk", format!("{} bytes", record::CHUNK_BYTES)),
+    ] {
+        assert_eq!(embedded(&doc, name).trim(), want, "VIEWER.md block {name}");
+    }
+    // The crates the viewer adds: its normal dependency tree less the plant application's.
+    let tree = |package: &str| -> std::collections::BTreeSet<String> {
+        let o = std::process::Command::new(env!("CARGO"))
+            .args([
+                "tree",
+                "--offline",
+                "-e",
+                "normal",
+                "--prefix",
+                "none",
+                "-p",
+                package,
+            ])
+            .current_dir(root())
+            .output()
+            .expect("cargo tree runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .filter_map(|l| l.split_whitespace().next())
+            .filter(|n| !n.starts_with("maglev"))
+            .map(str::to_string)
+            .collect()
+    };
+    let added = tree("maglev-scope")
+        .difference(&tree("maglev-plant-app"))
+        .count();
+    assert_eq!(
+        embedded(&doc, "viewer crates").trim(),
+        added.to_string(),
+        "VIEWER.md's count of the crates the viewer adds"
+    );
+    // The README's screenshot is there.
+    assert!(readme().contains("(docs/img/scope-page.png)"));
+    let png = std::fs::read(root().join("docs/img/scope-page.png")).unwrap();
+    assert_eq!(
+        &png[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "docs/img/scope-page.png is a PNG"
+    );
 }
