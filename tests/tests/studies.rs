@@ -155,9 +155,9 @@ fn the_committed_results_are_what_the_code_computes() {
             .unwrap()
             .flatten()
             .map(|e| e.file_name().to_string_lossy().into_owned())
-            // `margins` writes there too (checked by docs.rs against its own margins.json), and
-            // the module car's studies have their own directory (checked by docs.rs likewise).
-            .filter(|n| n != "margins" && n != "modules")
+            // Directories of other results, each checked by docs.rs against its own files:
+            // `margins`, the module car's studies, the latency evidence runs.
+            .filter(|n| !["margins", "modules", "latency"].contains(&n.as_str()))
             .collect();
         v.sort();
         v
