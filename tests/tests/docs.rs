@@ -532,6 +532,8 @@ fn latency_md_tables_are_the_committed_runs_reports() {
     );
     for (d, waiting) in [
         ("paced-10khz", "paced, SCHED_FIFO"),
+        ("paced-50us-10khz", "paced 50 µs early, by hand, SCHED_FIFO"),
+        ("paced-90us-10khz", "paced 90 µs early, by hand, SCHED_FIFO"),
         ("spin-10khz", "spin, SCHED_OTHER"),
     ] {
         let l = &report(d)["loop"];
