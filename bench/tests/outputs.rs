@@ -72,8 +72,20 @@ fn physics_reports_the_10khz_misses_ratio_from_real_runs() {
         ratio.as_f64().is_some_and(|r| r >= 0.0) || ratio == "inf",
         "{ratio}"
     );
+    // The viewer's variant ran too, and the telemetry's cost is reported from the loop.
+    let scope = &json["ratios"]["misses_10khz_scope_on_vs_off"];
+    assert!(
+        scope.as_f64().is_some_and(|r| r >= 0.0) || scope == "inf",
+        "{scope}"
+    );
+    let publish = &json["telemetry_publish_ns"];
+    assert!(
+        publish["p50_ns"].as_u64().is_some_and(|n| n > 0)
+            && publish["p99_ns"].as_u64() >= publish["p50_ns"].as_u64(),
+        "{publish}"
+    );
     let p = &json["physics_10khz"];
-    for side in ["physics_on", "physics_off"] {
+    for side in ["physics_on", "physics_off", "physics_on_viewer"] {
         let cycles = p[side]["cycles"].as_u64().unwrap();
         assert!((4000..=5000).contains(&cycles), "{side}: {cycles} cycles");
     }
