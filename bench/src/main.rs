@@ -436,14 +436,7 @@ fn physics(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
         .or_insert_with(|| json!({}))
         .as_object_mut()
         .context("ratios is an object")?;
-    ratios.insert(
-        "misses_10khz_physics_on_vs_off".into(),
-        if ratio.is_finite() {
-            json!(ratio)
-        } else {
-            json!("inf")
-        },
-    );
+    ratios.insert("misses_10khz_physics_on_vs_off".into(), ratio_json(ratio));
     if let Some(f) = p.cyclictest_late_fraction() {
         ratios.insert(
             "cyclictest_100us_later_than_period_fraction".into(),
@@ -452,14 +445,7 @@ fn physics(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
     }
     let vs = p.vs_cyclictest();
     if let Some(r) = vs {
-        ratios.insert(
-            "misses_10khz_vs_cyclictest".into(),
-            if r.is_finite() {
-                json!(r)
-            } else {
-                json!("inf")
-            },
-        );
+        ratios.insert("misses_10khz_vs_cyclictest".into(), ratio_json(r));
     }
     out.target(
         "10 kHz deadline misses (--rt, physics on) vs cyclictest's wake-ups later than a period",
@@ -479,14 +465,7 @@ fn physics(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
         .get_mut("ratios")
         .and_then(Value::as_object_mut)
         .context("ratios is an object")?;
-    ratios.insert(
-        "misses_10khz_scope_on_vs_off".into(),
-        if scope.is_finite() {
-            json!(scope)
-        } else {
-            json!("inf")
-        },
-    );
+    ratios.insert("misses_10khz_scope_on_vs_off".into(), ratio_json(scope));
     // What telemetry costs the loop, from the 10 kHz runs with the physics (the largest of
     // their rounds' percentiles).
     let (p50, p99) = (p.on.telemetry_publish_p50_ns, p.on.telemetry_publish_p99_ns);
@@ -541,6 +520,15 @@ fn step_in_loop(out: &mut Out) {
             "plant_step_in_loop_vs_back_to_back_p50".into(),
             json!(ratio),
         );
+    }
+}
+
+/// A ratio for the JSON: a number, or "inf" where only the numerator was non-zero.
+fn ratio_json(r: f64) -> Value {
+    if r.is_finite() {
+        json!(r)
+    } else {
+        json!("inf")
     }
 }
 
