@@ -484,23 +484,32 @@ fn physics(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
 }
 
 /// The plant's per-period work inside the real 1 kHz loop (the latency part's physics-on
-/// runs) against the same work back to back (the step part), in one bench run.
-fn step_in_loop(out: &mut Out) {
+/// runs, the first seconds of the default crossing) against the same work back to back over
+/// the same stretch of the crossing, in one bench run. (The step part's window, three
+/// quarters along, is cheaper: the cost of a step depends on where the car is.)
+fn step_in_loop(out: &mut Out) -> Result<()> {
     let j = &out.json;
     let in_loop = &j["round_trip"]["loop_physics_on"]["loop"];
-    let (Some(p50), Some(b2b)) = (
-        in_loop["plant_step_p50_ns"].as_u64(),
-        j["plant_period_work_ns"]["paper/16/20/80"]["p50_ns"].as_u64(),
-    ) else {
-        return;
+    let Some(p50) = in_loop["plant_step_p50_ns"].as_u64() else {
+        return Ok(());
     };
+    let case = Case {
+        model: ModelKind::Paper,
+        car: CarKind::Rigid,
+        magnets: 16,
+        modes: 20,
+        spans: 80,
+    };
+    // From 2 s (the shortest warm-up) for 3 s: the loop runs cover 0–3 s of the crossing.
+    let same = step_cost::measure(&[case], 3000, 500, 0.0)?;
+    let b2b = same[0].period_work.p50_ns;
     let over = in_loop["plant_steps_over_200us"].as_u64().unwrap_or(0);
     let preempted = in_loop["loop_thread_involuntary_switches"]
         .as_u64()
         .unwrap_or(0);
     let ratio = p50 as f64 / b2b.max(1) as f64;
     out.target(
-        "plant step p50 inside the 1 kHz loop vs back to back (MG-2, 80 spans, 20 modes)",
+        "plant step p50 inside the 1 kHz loop vs back to back over the same stretch (MG-2, 80 spans, 20 modes)",
         "≤ 2×",
         format!(
             "{ratio:.2}× ({:.2} vs {:.2} µs)",
@@ -521,6 +530,11 @@ fn step_in_loop(out: &mut Out) {
             json!(ratio),
         );
     }
+    out.json.insert(
+        "plant_period_work_start_of_crossing_ns".into(),
+        json!({"p50_ns": b2b, "p99_ns": same[0].period_work.p99_ns, "in_loop_p50_ns": p50}),
+    );
+    Ok(())
 }
 
 /// A ratio for the JSON: a number, or "inf" where only the numerator was non-zero.
@@ -583,7 +597,7 @@ fn main() -> Result<()> {
             pacing(&cli, b, &work.0, &mut out)?;
             physics(&cli, b, &work.0, &mut out)?;
             step(&cli, &mut out)?;
-            step_in_loop(&mut out);
+            step_in_loop(&mut out)?;
             throughput(&cli, b, &work.0, &mut out)?;
         }
         Cmd::Pong(_) => unreachable!("handled above"),
