@@ -485,8 +485,8 @@ fn physics(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
 
 /// The plant's per-period work inside the real 1 kHz loop (the latency part's physics-on
 /// runs, the first seconds of the default crossing) against the same work back to back over
-/// the same stretch of the crossing, in one bench run. (The step part's window, three
-/// quarters along, is cheaper: the cost of a step depends on where the car is.)
+/// the same stretch of the crossing, in one bench run (so that a difference is the loop's, not
+/// the crossing's; docs/LATENCY.md item 6).
 fn step_in_loop(out: &mut Out) -> Result<()> {
     let j = &out.json;
     let in_loop = &j["round_trip"]["loop_physics_on"]["loop"];

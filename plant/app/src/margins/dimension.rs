@@ -115,12 +115,16 @@ impl Dimension {
 mod tests {
     use super::*;
 
-    #[test]
-    fn every_dimension_round_trips_its_key_and_makes_a_valid_scenario() {
-        let base = Scenario {
+    fn three_seconds() -> Scenario {
+        Scenario {
             duration_s: Some(3.0),
             ..Scenario::default()
-        };
+        }
+    }
+
+    #[test]
+    fn every_dimension_round_trips_its_key_and_makes_a_valid_scenario() {
+        let base = three_seconds();
         for d in Dimension::ALL {
             assert_eq!(Dimension::parse(d.key()), Ok(d));
             let x = d.first_guess(&base);
@@ -136,10 +140,7 @@ mod tests {
 
     #[test]
     fn every_dimension_at_its_largest_value_makes_a_valid_scenario() {
-        let base = Scenario {
-            duration_s: Some(3.0),
-            ..Scenario::default()
-        };
+        let base = three_seconds();
         for d in Dimension::ALL {
             let (_, cap) = d.range(&base);
             for real in [false, true] {
