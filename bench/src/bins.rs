@@ -16,10 +16,11 @@ pub struct Bins {
 }
 
 pub const BUILD_HINT: &str =
-    "cargo build --release -p maglev-bench -p maglev-plant-app -p maglev-controller";
+    "cargo build --release -p maglev-bench -p maglev-plant-app -p maglev-controller -p maglev-scope";
 
 impl Bins {
-    /// `maglev-plant` and `maglev-controller` beside this binary; a clear error if missing.
+    /// `maglev-plant` and `maglev-controller` beside this binary, and `maglev-scope` (the plant's
+    /// `--scope` starts it for the viewer's variant); a clear error if one is missing.
     pub fn locate() -> Result<Self> {
         let bench = std::env::current_exe().context("cannot find this binary's path")?;
         let dir = bench
@@ -31,7 +32,7 @@ impl Bins {
             controller: dir.join("maglev-controller"),
             bench,
         };
-        for b in [&bins.plant, &bins.controller] {
+        for b in [&bins.plant, &bins.controller, &dir.join("maglev-scope")] {
             if !b.is_file() {
                 bail!(
                     "{} is missing: the bench runs the real binaries beside it; build them with `{BUILD_HINT}`",

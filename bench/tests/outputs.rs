@@ -46,8 +46,10 @@ fn json_elsewhere_puts_everything_beside_it_and_leaves_bench_results_alone() {
 /// The 10 kHz comparison runs the real loop both ways and reports the ratio the issue names.
 #[test]
 fn physics_reports_the_10khz_misses_ratio_from_real_runs() {
-    // The bench runs the binaries beside it: have them built (and current).
+    // The bench runs the binaries beside it: have them built (and current), the viewer too (its
+    // third variant runs `--scope`).
     maglev_tests::binaries();
+    maglev_tests::scope::scope_bin();
     let dir = std::env::temp_dir().join(format!("bench-physics-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let o = Command::new(env!("CARGO_BIN_EXE_maglev-bench"))
