@@ -46,8 +46,10 @@ fn json_elsewhere_puts_everything_beside_it_and_leaves_bench_results_alone() {
 /// The 10 kHz comparison runs the real loop both ways and reports the ratio the issue names.
 #[test]
 fn physics_reports_the_10khz_misses_ratio_from_real_runs() {
-    // The bench runs the binaries beside it: have them built (and current).
+    // The bench runs the binaries beside it: have them built (and current), the viewer too (its
+    // third variant runs `--scope`).
     maglev_tests::binaries();
+    maglev_tests::scope::scope_bin();
     let dir = std::env::temp_dir().join(format!("bench-physics-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let o = Command::new(env!("CARGO_BIN_EXE_maglev-bench"))
@@ -72,8 +74,20 @@ fn physics_reports_the_10khz_misses_ratio_from_real_runs() {
         ratio.as_f64().is_some_and(|r| r >= 0.0) || ratio == "inf",
         "{ratio}"
     );
+    // The viewer's variant ran too, and the telemetry's cost is reported from the loop.
+    let scope = &json["ratios"]["misses_10khz_scope_on_vs_off"];
+    assert!(
+        scope.as_f64().is_some_and(|r| r >= 0.0) || scope == "inf",
+        "{scope}"
+    );
+    let publish = &json["telemetry_publish_ns"];
+    assert!(
+        publish["p50_ns"].as_u64().is_some_and(|n| n > 0)
+            && publish["p99_ns"].as_u64() >= publish["p50_ns"].as_u64(),
+        "{publish}"
+    );
     let p = &json["physics_10khz"];
-    for side in ["physics_on", "physics_off"] {
+    for side in ["physics_on", "physics_off", "physics_on_viewer"] {
         let cycles = p[side]["cycles"].as_u64().unwrap();
         assert!((4000..=5000).contains(&cycles), "{side}: {cycles} cycles");
     }
