@@ -8,6 +8,7 @@ use base64::Engine;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::Histogram;
+use maglev_plant_app::ending::Ending;
 use maglev_shared::report::RunReport;
 use std::path::Path;
 use std::process::Command;
@@ -59,13 +60,19 @@ pub fn run(bins: &Bins, spec: &LoopSpec, duration_s: f64, dir: &Path) -> Result<
     }
     // Start-up (model, step budget, controller) plus the run, with a wide margin.
     let timeout = Duration::from_secs_f64(duration_s + 60.0);
-    // A verdict (the car touched, the solver, the controller lost) is a result: the report is
-    // written and says so; the bench counts its misses like any other run's.
-    let code = run_logged_accepting(&mut cmd, "maglev-plant run", &log, timeout, &[3, 4, 5])?;
+    // A verdict (the car touched or left its rail, the solver, the controller lost) is a result:
+    // the report is written and says so; the bench counts its misses like any other run's.
+    // Only an interruption (130) is not: the bench was asked to stop.
+    let verdicts: Vec<i32> = Ending::ALL
+        .iter()
+        .filter(|e| !matches!(e, Ending::Interrupted))
+        .map(|e| i32::from(e.code()))
+        .collect();
+    let code = run_logged_accepting(&mut cmd, "maglev-plant run", &log, timeout, &verdicts)?;
     if code != 0 {
         eprintln!(
             "  (that run ended with exit status {code}: {})",
-            maglev_plant_app::ending::Ending::ALL
+            Ending::ALL
                 .iter()
                 .find(|e| i32::from(e.code()) == code)
                 .map_or("?", |e| e.meaning())

@@ -567,6 +567,7 @@ fn throughput(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Resul
 }
 
 fn main() -> Result<()> {
+    maglev_shared::ipc::quiet_iceoryx2_log();
     let cli = Cli::parse();
     if let Some(Cmd::Pong(a)) = &cli.command {
         return raw::pong_main(a);

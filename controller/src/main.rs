@@ -5,7 +5,7 @@
 // A closed stdout or stderr drops a message instead of panicking (maglev_shared::rt).
 macro_rules! eprintln { ($($t:tt)*) => { maglev_shared::lossy_eprintln!($($t)*) } }
 
-use anyhow::Result;
+use anyhow::{bail, Result};
 use clap::{Parser, ValueEnum};
 use maglev_controller::client::{self, ClientConfig, Outcome};
 use maglev_shared::contract::{Refusal, RunId};
@@ -75,6 +75,7 @@ struct Cli {
 const EXIT_REFUSED: u8 = 3;
 
 fn main() -> ExitCode {
+    maglev_shared::ipc::quiet_iceoryx2_log();
     let cli = Cli::parse();
     rt::install_stop_handler();
     match run(cli) {
@@ -93,6 +94,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
     let run = RunId::new(&cli.run_id)?;
     let mut rt_outcome = RtOutcome::default();
     if let Some(core) = cli.core {
+        let online = rt::online_cores();
+        if core >= online {
+            bail!(
+                "--core {core}: this machine has {online} online cores (0 to {})",
+                online - 1
+            );
+        }
         rt::pin_to_core(core, &mut rt_outcome);
     }
     let _dma = if cli.rt {

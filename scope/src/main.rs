@@ -15,6 +15,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 fn main() -> ExitCode {
+    maglev_shared::ipc::quiet_iceoryx2_log();
     let args = Args::parse();
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,11 +2,14 @@
 
 /// Every verdict a run ends with: (exit status, name). Checked against the plant's own table
 /// by tests/tests/scope.rs.
-pub const VERDICTS: [(u32, &str); 5] = [
+pub const VERDICTS: [(u32, &str); 8] = [
     (0, "flying"),
     (3, "contact"),
     (4, "unconverged"),
     (5, "controller_lost"),
+    (6, "non_finite"),
+    (7, "left_rail"),
+    (8, "unsurvivable"),
     (130, "interrupted"),
 ];
 

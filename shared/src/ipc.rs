@@ -184,6 +184,13 @@ pub fn qos(channel: Channel) -> Qos {
     }
 }
 
+/// iceoryx2's own log at errors only unless `IOX2_LOG_LEVEL` asks for more: its warnings (no
+/// config file loaded, …) are not this program's and read like failures of the run. Called first
+/// thing by every binary of the rig.
+pub fn quiet_iceoryx2_log() {
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+}
+
 /// The process's node, scoped to the run (its own prefix), with iceoryx2's signal handlers off:
 /// the binaries handle SIGINT/SIGTERM themselves.
 pub fn node<S: Service>(run: &RunId, name: &str) -> Result<IpcNode<S>, IpcError> {
@@ -431,15 +438,58 @@ pub fn alive_nodes<S: Service>(run: &RunId) -> usize {
 /// Removes what dead nodes of the run left behind. Slow (milliseconds): never call it in the
 /// real-time loop.
 pub fn clean_dead_nodes<S: Service>(run: &RunId) -> usize {
-    let mut removed = 0;
-    let _ = IpcNode::<S>::list(&run.iceoryx_config(), |state| {
-        if let NodeState::Dead(view) = state {
-            if view.try_remove_stale_resources().is_ok() {
-                removed += 1;
+    let done = std::sync::atomic::AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        // iceoryx2 0.10 opens a dead port's shared memory in a loop that, for a segment never
+        // given a size (its creator killed between creating and sizing it: a controller killed
+        // while it starts), never times out. Removing such a segment ends that loop.
+        let unsticker = scope.spawn(|| {
+            while !done.load(std::sync::atomic::Ordering::Acquire) {
+                std::thread::park_timeout(ABANDONED_AFTER / 2);
+                remove_abandoned_segments(run);
             }
+        });
+        let mut removed = 0;
+        let _ = IpcNode::<S>::list(&run.iceoryx_config(), |state| {
+            if let NodeState::Dead(view) = state {
+                if view.try_remove_stale_resources().is_ok() {
+                    removed += 1;
+                }
+            }
+            CallbackProgression::Continue
+        });
+        done.store(true, std::sync::atomic::Ordering::Release);
+        unsticker.thread().unpark();
+        removed
+    })
+}
+
+/// How old an unsized shared-memory segment must be to be abandoned: its creator sizes it
+/// microseconds after creating it, unless it died in between.
+const ABANDONED_AFTER: std::time::Duration = std::time::Duration::from_millis(500);
+
+/// Removes the run's shared-memory segments in /dev/shm that have no size and are older than
+/// [`ABANDONED_AFTER`]; returns how many.
+fn remove_abandoned_segments(run: &RunId) -> usize {
+    let prefix = run.prefix();
+    let mut removed = 0;
+    for e in std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
+        if !e.file_name().to_string_lossy().starts_with(&prefix) {
+            continue;
         }
-        CallbackProgression::Continue
-    });
+        let abandoned = e.metadata().is_ok_and(|m| {
+            m.len() == 0
+                && m.modified()
+                    .is_ok_and(|t| t.elapsed().is_ok_and(|age| age >= ABANDONED_AFTER))
+        });
+        if abandoned && std::fs::remove_file(e.path()).is_ok() {
+            removed += 1;
+        }
+    }
     removed
 }
 
@@ -482,6 +532,27 @@ pub fn remove_leftovers<S: Service>(run: &RunId) {
             if name.starts_with(&prefix) && name.ends_with("global_mgmt") {
                 let _ = std::fs::remove_file(e.path());
             }
+        }
+    }
+    // What iceoryx2 cannot clean: a controller killed while it was creating its node (rapid
+    // kill/restart schedules) leaves a node iceoryx2 lists as undefined, never dead. With no
+    // node of the run alive, every file of the run is such a leftover.
+    remove_paths(
+        project_files()
+            .into_iter()
+            .filter(|(r, _)| r == run.as_str())
+            .map(|(_, p)| p),
+    );
+}
+
+/// Removes files and node folders.
+fn remove_paths<P: AsRef<std::path::Path>>(paths: impl IntoIterator<Item = P>) {
+    for p in paths {
+        let p = p.as_ref();
+        if p.is_dir() {
+            let _ = std::fs::remove_dir_all(p);
+        } else {
+            let _ = std::fs::remove_file(p);
         }
     }
 }
@@ -571,13 +642,7 @@ pub fn sweep_dead_runs() -> Vec<String> {
             _ => continue,
         }
         clean_dead_nodes::<Ipc>(&run);
-        for p in mine {
-            if p.is_dir() {
-                let _ = std::fs::remove_dir_all(p);
-            } else {
-                let _ = std::fs::remove_file(p);
-            }
-        }
+        remove_paths(mine);
         swept.push(id.to_string());
     }
     swept

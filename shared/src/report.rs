@@ -218,6 +218,10 @@ pub struct ProcessReport {
     pub plant_core: Option<usize>,
     pub controller_core: Option<usize>,
     pub plant_rt: crate::rt::RtOutcome,
+    /// What the plant saw before a real-time run: each pinned core that was busy, and other
+    /// runs or benchmarks going on (one line each; empty on a quiet machine).
+    #[serde(default)]
+    pub busy_before: Vec<String>,
 }
 
 /// What the plant detected of a fault (`report.json → faults[].kind`).

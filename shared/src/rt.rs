@@ -25,8 +25,7 @@ pub struct RtOutcome {
 /// parent's core).
 pub fn pin_to_core(core: usize, out: &mut RtOutcome) {
     out.core = Some(core);
-    // SAFETY: sysconf has no preconditions.
-    let online = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1) as usize;
+    let online = online_cores();
     if core >= online {
         out.refusals.push(format!(
             "core {core} does not exist on this machine ({online} online): not pinned"
@@ -37,6 +36,12 @@ pub fn pin_to_core(core: usize, out: &mut RtOutcome) {
         out.refusals
             .push(format!("pinning to core {core} was refused by the kernel"));
     }
+}
+
+/// The machine's online cores (at least 1).
+pub fn online_cores() -> usize {
+    // SAFETY: sysconf has no preconditions.
+    unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1) as usize
 }
 
 /// SCHED_FIFO at `priority` and mlockall; returns the handle that keeps the CPU's DMA latency at

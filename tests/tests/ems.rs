@@ -9,8 +9,9 @@ use std::time::Duration;
 const LIMIT: Duration = Duration::from_secs(120);
 
 /// A run whose controller is killed: the car lands, which is what is watched (contact allowed),
-/// and the controller is lost for good, which the exit status says (5).
-fn run_ems(name: &str, args: &[&str]) -> (Value, std::path::PathBuf) {
+/// and the controller is lost for good, which the exit status says (5) — or, `off_rail_too`, the
+/// car may also have left its rail afterwards (7), a verdict that comes first.
+fn run_ems(name: &str, args: &[&str], off_rail_too: bool) -> (Value, std::path::PathBuf) {
     let out = scratch(name);
     let mut cmd = plant();
     cmd.args([
@@ -26,7 +27,13 @@ fn run_ems(name: &str, args: &[&str]) -> (Value, std::path::PathBuf) {
     .arg(&out)
     .args(args);
     let o = run_with_watchdog(cmd, LIMIT);
-    assert_eq!(o.status.code(), Some(5), "{name}: {}", stderr(&o));
+    let expected: &[i32] = if off_rail_too { &[5, 7] } else { &[5] };
+    assert!(
+        o.status.code().is_some_and(|c| expected.contains(&c)),
+        "{name}: exit {:?}, expected one of {expected:?}: {}",
+        o.status.code(),
+        stderr(&o)
+    );
     (read_json(&out.join("report.json")), out)
 }
 
@@ -59,6 +66,7 @@ fn with_zero_voltage_on_loss_the_ems_car_lands_on_its_skids() {
     let (r, _) = run_ems(
         "ems-zero",
         &["--duration", "2", "--fault", "kill@1", "--on-loss", "zero"],
+        false,
     );
     let v = &r["vehicle"];
     assert_eq!(v["contact"], true, "{v}");
@@ -100,6 +108,9 @@ fn with_the_voltage_held_the_magnet_diverges_at_its_open_loop_rate() {
                 "--hold-ms",
                 "10000",
             ],
+            // Once the held magnet has snapped to the rail its guidance is held too, and the
+            // car may drift off sideways before the end (MG-2 does: 140 mm aside at 3.8 s).
+            true,
         );
         assert_eq!(r["vehicle"]["contact"], true, "the held magnet diverged");
         // The gap's rate grows as e^{σt}: fit ln|ḣ| over the divergence, from 0.3 s after the

@@ -11,7 +11,7 @@ const LIMIT: Duration = Duration::from_secs(120);
 /// one of the exit statuses `codes` (the verdict: 0 flying, 3 contact, 4 unconverged, 5
 /// controller lost for good). A delay or drop past the paper's margins may make the car touch:
 /// those runs allow contact (they are about the counts), and touching may leave a few steps
-/// unconverged (4).
+/// unconverged (4) or sink the paper's car (it has no skids) through its rail (7).
 fn run_faults(
     name: &str,
     faults: &[&str],
@@ -152,7 +152,7 @@ fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
         "delay",
         &["delay@1-1.2:1500us"],
         &["--allow-contact"],
-        &[0, 4],
+        &[0, 4, 7],
     );
     let f = fault_record(&r, "delay@1-1.2:1500us");
     assert_eq!(f["kind"], "late_replies");
@@ -175,7 +175,7 @@ fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
         "delay-period-start",
         &["delay@1-1.2:1500us"],
         &["--command-timing", "period-start", "--allow-contact"],
-        &[0, 4],
+        &[0, 4, 7],
     );
     let l = &r["loop"];
     assert_eq!(l["command_timing"], "period-start");
@@ -198,7 +198,12 @@ fn late_replies_act_when_they_arrive_or_are_discarded_under_period_start() {
 #[test]
 fn dropped_replies_are_misses_of_about_the_asked_probability() {
     let _serial = serial();
-    let (r, _) = run_faults("drop", &["drop@1-1.5:0.5"], &["--allow-contact"], &[0, 4]);
+    let (r, _) = run_faults(
+        "drop",
+        &["drop@1-1.5:0.5"],
+        &["--allow-contact"],
+        &[0, 4, 7],
+    );
     let f = fault_record(&r, "drop@1-1.5:0.5");
     assert_eq!(f["kind"], "dropped_replies");
     let events = f["events"].as_u64().unwrap();

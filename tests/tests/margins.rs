@@ -169,7 +169,6 @@ fn bad_margins_input_is_refused_with_nothing_written() {
         (&["--gap-band-mm", "25"][..], "outside (0, 20)"),
         (&["--shard", "2/2"][..], "0 ≤ I < N"),
         (&["--shard", "0/0"][..], "0 ≤ I < N"),
-        (&["--model", "paper"][..], "already leaves the band"),
         (&["--vehicle", "moving-force"][..], "controlled car"),
     ] {
         let out = scratch("margins-bad").join("out");

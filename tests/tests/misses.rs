@@ -12,6 +12,12 @@ use std::time::Duration;
 
 const LIMIT: Duration = Duration::from_secs(120);
 
+/// The paper's car, contact allowed, may fly (0), go unconverged (4), lose its controller (5) or
+/// sink through its rail once it has touched (7): each a crossing whose periods are explained.
+fn crossed(code: Option<i32>) -> bool {
+    matches!(code, Some(0 | 4 | 5 | 7))
+}
+
 /// `misses.csv` as (period, t_s, cause, row) with the header checked.
 fn misses_csv(out: &Path) -> Vec<(u64, f64, String, String)> {
     let text = std::fs::read_to_string(out.join("misses.csv")).expect("misses.csv");
@@ -79,11 +85,7 @@ fn run(name: &str, args: &[&str]) -> (Value, Vec<(u64, f64, String, String)>) {
     .arg(&out)
     .args(args);
     let o = run_with_watchdog(cmd, LIMIT);
-    assert!(
-        matches!(o.status.code(), Some(0 | 4 | 5)),
-        "{name}: {}",
-        stderr(&o)
-    );
+    assert!(crossed(o.status.code()), "{name}: {}", stderr(&o));
     causes(&out)
 }
 
@@ -164,7 +166,7 @@ fn run_external(
     let ctl = start(c);
     let (status, err) = finish(plant, LIMIT);
     let (cstatus, cerr) = finish(ctl, LIMIT);
-    assert!(matches!(status.code(), Some(0 | 4 | 5)), "{name}: {err}");
+    assert!(crossed(status.code()), "{name}: {err}");
     assert!(cstatus.success(), "{name}: the test controller: {cerr}");
     assert!(leftovers_of(&id).is_empty());
     causes(&out)

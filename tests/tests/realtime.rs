@@ -118,8 +118,12 @@ fn lockstep_and_simulate(tag: &str, args: &[&str]) -> serde_json::Value {
         .arg(&sim);
     let o = run_with_watchdog(cmd, LIMIT);
     // The same verdict from both: 0, or where the faults make the car touch 3 (or 4, its
-    // iteration unconverged at the rail), never an error.
-    assert!(matches!(o.status.code(), Some(0 | 3 | 4)), "{}", stderr(&o));
+    // iteration unconverged at the rail, or 7, the paper's car sunk through it), never an error.
+    assert!(
+        matches!(o.status.code(), Some(0 | 3 | 4 | 7)),
+        "{}",
+        stderr(&o)
+    );
     assert_eq!(
         lockstep.status.code(),
         o.status.code(),

@@ -96,7 +96,19 @@ fn three_shards_merged_write_exactly_what_one_run_writes() {
     cmd.arg("merge").args(&shards).arg("--out").arg(&merged);
     let o = run_with_watchdog(cmd, LIMIT);
     assert!(o.status.success(), "{}", stderr(&o));
-    let (a, b) = (files_of(&whole), files_of(&merged));
+    // Each is marked a run by the command that wrote it (studies, merge): the rest is equal.
+    let marker = |d: &Path| read_json(&d.join(".maglev-run"))["command"].clone();
+    assert_eq!(
+        (marker(&whole), marker(&merged)),
+        ("studies".into(), "merge".into())
+    );
+    let results = |d: &Path| -> Vec<(String, Vec<u8>)> {
+        files_of(d)
+            .into_iter()
+            .filter(|f| f.0 != ".maglev-run")
+            .collect()
+    };
+    let (a, b) = (results(&whole), results(&merged));
     assert_eq!(
         a.iter().map(|f| &f.0).collect::<Vec<_>>(),
         b.iter().map(|f| &f.0).collect::<Vec<_>>()
@@ -158,6 +170,8 @@ fn the_committed_results_are_what_the_code_computes() {
             // Directories of other results, each checked by docs.rs against its own files:
             // `margins`, the module car's studies, the latency evidence runs.
             .filter(|n| !["margins", "modules", "latency"].contains(&n.as_str()))
+            // What marks a fresh run as one (docs/results is not replaced by a run, whole).
+            .filter(|n| n != ".maglev-run")
             .collect();
         v.sort();
         v

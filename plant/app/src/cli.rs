@@ -290,8 +290,9 @@ pub struct SimulateArgs {
 /// What a run writes and shows, for `simulate` and `run` alike.
 #[derive(Debug, Clone, Args)]
 pub struct OutputArgs {
-    /// Write every N-th step to timeseries.csv.
-    #[arg(long, value_name = "N", default_value_t = 1)]
+    /// Write every N-th step to timeseries.csv (N ≥ 1).
+    #[arg(long, value_name = "N", default_value_t = 1,
+          value_parser = clap::value_parser!(u64).range(1..))]
     pub timeseries_every: u64,
     /// Do not write timeseries.csv.
     #[arg(long)]
@@ -496,7 +497,7 @@ pub struct StudiesArgs {
     #[arg(long, value_enum, default_value_t = ModelsArg::Paper)]
     pub model: ModelsArg,
     /// The car of the EMS studies: rigid or modules (docs/MODEL.md §10; the paper's model flies
-    /// only the rigid car). [default: rigid]
+    /// only the rigid car).
     #[arg(long, value_parser = parse_car, default_value = "rigid")]
     pub car: CarKind,
     /// Run only the I-th of N deterministic slices of the task list (0 ≤ I < N), writing its

@@ -7,6 +7,7 @@ use maglev_plant_app::ending;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    maglev_shared::ipc::quiet_iceoryx2_log();
     match maglev_plant_app::commands::run(Cli::parse()) {
         Ok(ending) => ending.exit_code(),
         Err(e) => {

@@ -62,6 +62,7 @@ fn flaw(cmd: &mut Command) {
 }
 
 fn main() {
+    maglev_shared::ipc::quiet_iceoryx2_log();
     let cli = Cli::parse();
     maglev_shared::rt::install_stop_handler();
     let mut rt = maglev_shared::rt::RtOutcome::default();

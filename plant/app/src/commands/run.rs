@@ -187,6 +187,21 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
     if args.lost_after == 0 {
         bail!("--lost-after must be at least 1");
     }
+    if !args.no_pin {
+        let online = maglev_shared::rt::online_cores();
+        for (flag, core) in [
+            ("--plant-core", args.plant_core),
+            ("--controller-core", args.controller_core),
+        ] {
+            if core >= online {
+                bail!(
+                    "{flag} {core}: this machine has {online} online cores (0 to {}); a run \
+                     on a core that does not exist would not be pinned at all (or give --no-pin)",
+                    online - 1
+                );
+            }
+        }
+    }
     let period_ns = (scenario.dt_s * 1e9).round() as u64;
     if period_ns == 0 {
         bail!("the period must be at least 1 ns");

@@ -374,8 +374,13 @@ pub const INTERRUPTED: &str = "interrupted.json";
 fn finish(out: &Path, plan: &Plan, results: &[DimensionResult]) -> Result<()> {
     let files = outputs::write(out, plan, results)?;
     eprint!("{}", outputs::table(results));
+    // By name: they are still in the partial directory, which is renamed into place after.
     for f in files {
-        eprintln!("  {}", f.display());
+        let name = f.file_name().map_or_else(
+            || f.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        eprintln!("  {name}");
     }
     Ok(())
 }

@@ -86,24 +86,25 @@ pub fn run(
     let simulated = scenario.duration_s.unwrap_or(60.0);
     let limit = Duration::from_secs_f64(3.0 * simulated + 180.0);
     let o = Child::spawn(&mut cmd, "maglev-plant run")?.wait_with_output(limit)?;
-    // Its verdict is data: a lost controller or an unconverged solver still wrote its report
-    // (the car's extremes are what is judged); only an error or an interruption is a failure.
+    // Its verdict is data: every ending of a crossing wrote its report (the car's extremes are
+    // what is judged, and a car lost to the numbers, off its rail or past 10 g failed whatever
+    // they say); only an error or an interruption is a failure of the confirmation.
     let verdict = o.status.code();
     if verdict == Some(i32::from(Ending::Interrupted.code())) {
         crate::ending::Interrupted::check()?;
         bail!("the run in {} was interrupted from outside", out.display());
     }
-    let data = [Ending::Ok, Ending::ControllerLost, Ending::Unconverged]
-        .iter()
-        .any(|e| verdict == Some(i32::from(e.code())));
-    if !data {
+    let ending = Ending::ALL
+        .into_iter()
+        .find(|e| verdict == Some(i32::from(e.code())));
+    let Some(ending) = ending else {
         bail!(
             "the run in {} failed ({}): {}",
             out.display(),
             o.status,
             String::from_utf8_lossy(&o.stderr).trim()
         );
-    }
+    };
     let path = out.join("report.json");
     let report: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(&path)
@@ -114,7 +115,11 @@ pub fn run(
     let num = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     let (lo, hi) = (num("gap_z_min"), num("gap_z_max"));
     let contact = v["contact"].as_bool().unwrap_or(true);
-    let survived = band.within(lo, hi, contact) && lo.is_finite();
+    let lost = matches!(
+        ending,
+        Ending::NonFinite | Ending::LeftRail | Ending::Unsurvivable
+    );
+    let survived = band.within(lo, hi, contact) && lo.is_finite() && !lost;
     Ok(Ran {
         probe: Probe {
             value,
@@ -122,7 +127,19 @@ pub fn run(
             gap_min_m: lo,
             gap_max_m: hi,
             contact,
-            failed_at_s: (!survived).then(|| v["first_contact_s"].as_f64()).flatten(),
+            failed_at_s: (!survived)
+                .then(|| {
+                    [
+                        "first_contact_s",
+                        "non_finite_at_s",
+                        "left_rail_at_s",
+                        "unsurvivable_at_s",
+                    ]
+                    .iter()
+                    .filter_map(|k| v[*k].as_f64())
+                    .reduce(f64::min)
+                })
+                .flatten(),
         },
         overruns: report["loop"]["overruns"].as_u64().unwrap_or(0),
     })

@@ -105,12 +105,25 @@ fn step_budget_ns(model: &Model) -> Result<u64, RigError> {
 /// its step budget and the reply deadline.
 struct Prepared {
     rt: RtOutcome,
+    busy_before: Vec<String>,
     _dma: Option<std::fs::File>,
     step_budget_ns: u64,
     deadline_ns: u64,
 }
 
 fn prepare(model: &Model, cfg: &RunConfig) -> Result<Prepared, RigError> {
+    let busy_before = if cfg.pace == Pace::Realtime {
+        let cores: Vec<usize> = [cfg.plant_core, cfg.controller_core]
+            .into_iter()
+            .flatten()
+            .collect();
+        super::busy::warnings(&cores)
+    } else {
+        Vec::new()
+    };
+    for w in &busy_before {
+        eprintln!("maglev-plant: warning: {w}");
+    }
     let mut plant_rt = RtOutcome::default();
     if let Some(core) = cfg.plant_core {
         rt::pin_to_core(core, &mut plant_rt);
@@ -150,6 +163,7 @@ fn prepare(model: &Model, cfg: &RunConfig) -> Result<Prepared, RigError> {
     });
     Ok(Prepared {
         rt: plant_rt,
+        busy_before,
         _dma: dma,
         step_budget_ns,
         deadline_ns,
@@ -1030,6 +1044,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 plant_core: cfg.plant_core,
                 controller_core: cfg.controller_core,
                 plant_rt: prepared.rt.clone(),
+                busy_before: prepared.busy_before.clone(),
             },
             ended: ended.into(),
             // Judged by the command, which knows what is allowed.

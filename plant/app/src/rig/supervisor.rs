@@ -50,6 +50,11 @@ pub fn spawn_controller(spec: &ControllerSpec) -> Result<ControllerProcess, Supe
     }
     let mut cmd = Command::new(&spec.bin);
     cmd.args(&spec.args).stdin(Stdio::null());
+    // A process group of its own: when the plant dies (even by SIGKILL) while the controller is
+    // stopped (a plant-side stall is SIGSTOP), the kernel finds the group orphaned with a
+    // stopped member and sends it SIGHUP and SIGCONT, so the pending death signal is delivered
+    // and it ends cleanly rather than sleep for good. (The plant stops it on a terminal's Ctrl-C.)
+    std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
     Child::spawn(&mut cmd, "maglev-controller").map_err(|source| SupervisorError::Spawn {
         path: spec.bin.clone(),
         source,
