@@ -95,7 +95,8 @@ pub enum Refusal {
     Layout = 0,
     /// Another controller is admitted and alive.
     Busy = 2,
-    /// The plant started its controller itself, and this is another process.
+    /// The run admits one process only (the controller the plant started, or the pid of
+    /// `--admit-pid`), and this is another.
     NotStarted = 3,
     /// The Hello's pid is not the pid of the process that published it.
     PidMismatch = 4,
@@ -121,7 +122,9 @@ impl Refusal {
         match self {
             Self::Layout => "its message layout or protocol differs from the plant's",
             Self::Busy => "another controller is admitted to this run and alive",
-            Self::NotStarted => "the plant started its own controller and this is another process",
+            Self::NotStarted => {
+                "this run admits one process only (the controller the plant started, or --admit-pid) and this is another"
+            }
             Self::PidMismatch => "its Hello claims a pid that is not its own",
         }
     }

@@ -198,7 +198,7 @@ pub fn node<S: Service>(run: &RunId, name: &str) -> Result<IpcNode<S>, IpcError>
         name: name.to_string(),
         source,
     })?;
-    NodeBuilder::new()
+    let node = NodeBuilder::new()
         .name(&node_name)
         .config(&run.iceoryx_config())
         .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -206,7 +206,27 @@ pub fn node<S: Service>(run: &RunId, name: &str) -> Result<IpcNode<S>, IpcError>
         .map_err(|source| IpcError::Node {
             run: run.to_string(),
             source,
-        })
+        })?;
+    owner_only_management_segment(run);
+    Ok(node)
+}
+
+/// iceoryx2 creates its small management segment of a prefix (`…global_mgmt` in /dev/shm)
+/// readable and writable by everyone; like every other file of the run it is the user's own.
+fn owner_only_management_segment(run: &RunId) {
+    use std::os::unix::fs::PermissionsExt;
+    let prefix = run.prefix();
+    for e in std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        if name.starts_with(&prefix) && name.ends_with("global_mgmt") {
+            let _ = std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o600));
+        }
+    }
 }
 
 fn service_name(run: &RunId, channel: Channel) -> Result<ServiceName, IpcError> {

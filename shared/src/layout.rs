@@ -219,7 +219,7 @@ messages! {
         magic: "`HANDSHAKE_MAGIC`",
         layout_hash: "the plant's layout hash (so a refused controller can say what it should be)",
         protocol: "the plant's protocol version",
-        accepted: "`ADMITTED` (1), or a refusal code: 0 layout/protocol, 2 another controller is admitted, 3 not the process the plant started, 4 a pid not the sender's",
+        accepted: "`ADMITTED` (1), or a refusal code: 0 layout/protocol, 2 another controller is admitted, 3 not the one process the run admits (the plant's own controller, or --admit-pid), 4 a pid not the sender's",
         controller_pid: "the pid of the Hello this answers",
     },
     MagnetSample {

@@ -280,6 +280,73 @@ fn protocol_md_states_the_contract_the_code_has() {
     );
 }
 
+/// Every key of report.json's `loop` and of the car's summary is named in OUTPUTS.md (a new key
+/// undocumented fails here).
+#[test]
+fn outputs_md_names_every_report_key() {
+    use maglev_shared::report::{LoopReport, ProcessReport, VehicleSummary};
+    let doc = std::fs::read_to_string(root().join("docs/OUTPUTS.md")).unwrap();
+    let keys =
+        |v: serde_json::Value| -> Vec<String> { v.as_object().unwrap().keys().cloned().collect() };
+    for k in keys(serde_json::to_value(LoopReport::default()).unwrap()) {
+        assert!(
+            doc.contains(&format!("`{k}`")),
+            "OUTPUTS.md: loop key `{k}` undocumented"
+        );
+    }
+    for k in keys(serde_json::to_value(VehicleSummary::default()).unwrap()) {
+        assert!(
+            doc.contains(&format!("`vehicle.{k}`")),
+            "OUTPUTS.md: `vehicle.{k}` undocumented"
+        );
+    }
+    for k in keys(serde_json::to_value(ProcessReport::default()).unwrap()) {
+        assert!(
+            doc.contains(&format!("`{k}`")),
+            "OUTPUTS.md: processes key `{k}` undocumented"
+        );
+    }
+}
+
+/// PROTOCOL.md's hash recipe, followed word for word on `maglev-plant contract --json`, gives
+/// the hash the code computes: a client in another language can check its own layouts so.
+#[test]
+fn protocol_md_hash_recipe_gives_the_layout_hash() {
+    use maglev_shared::contract::{RunId, LAYOUT_HASH};
+    let doc = std::fs::read_to_string(root().join("docs/PROTOCOL.md")).unwrap();
+    for stated in [
+        "64-bit FNV-1a (offset basis `0xcbf29ce484222325`, prime `0x100000001b3`",
+        "each fed as its 8 little-endian bytes",
+        "its size, its alignment and the byte offset of each of its fields",
+    ] {
+        assert!(doc.contains(stated), "PROTOCOL.md no longer says: {stated}");
+    }
+    let c = serde_json::to_value(maglev_shared::layout::contract(
+        &RunId::new("RUN-ID").unwrap(),
+    ))
+    .unwrap();
+    let num = |v: &serde_json::Value| v.as_u64().expect("a number");
+    let mut words = vec![num(&c["protocol_version"]), num(&c["max_magnets"])];
+    let layouts = c["layouts"].as_array().unwrap();
+    assert_eq!(layouts[0]["name"], "Hello", "Hello first");
+    for l in layouts {
+        words.extend([num(&l["size"]), num(&l["align"])]);
+        words.extend(
+            l["fields"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|f| num(&f["offset"])),
+        );
+    }
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in words.iter().flat_map(|w| w.to_le_bytes()) {
+        h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    assert_eq!(h, LAYOUT_HASH);
+    assert_eq!(c["layout_hash"], format!("{LAYOUT_HASH:016x}"));
+}
+
 /// Three significant figures, in ms.
 fn ms3(s: f64) -> String {
     let ms = s * 1e3;

@@ -846,3 +846,61 @@ fn only_faults_sent_to_the_controller_are_capped() {
     assert!(stderr(&o).contains("at most 64"), "{}", stderr(&o));
     assert!(!out.exists());
 }
+
+// ---- 8. Trust ----
+
+#[test]
+fn an_external_run_bound_by_admit_pid_refuses_the_first_greeter() {
+    let _serial = serial();
+    let out = scratch("admit-pid").join("out");
+    let id = run_id("admit");
+    let (_, controller) = binaries();
+    // The real controller's pid is known before it greets: a shell that sleeps, then execs it
+    // (exec keeps the pid).
+    let mut real = Command::new("sh");
+    real.arg("-c")
+        .arg(format!(
+            "sleep 1; exec {} --run-id {id} --connect-timeout-s 30",
+            controller.display()
+        ))
+        .env("IOX2_LOG_LEVEL", "Error");
+    let real = start(real);
+    let real_pid = real.pid().to_string();
+    let mut cmd = plant();
+    cmd.args(with_sm(
+        &["run"],
+        &[
+            "--duration",
+            "0.5",
+            "--quiet",
+            "--controller",
+            "external",
+            "--admit-pid",
+            &real_pid,
+            "--run-id",
+            &id,
+            "--out",
+        ],
+    ))
+    .arg(&out);
+    let plant = start(cmd);
+    let plant_pid = plant.pid();
+    std::thread::sleep(Duration::from_millis(300));
+    // A rogue of the same user greets first.
+    let mut rogue = Command::new(controller);
+    rogue
+        .args(["--run-id", &id, "--connect-timeout-s", "30"])
+        .env("IOX2_LOG_LEVEL", "Error");
+    let rogue = start(rogue);
+    let (rogue_status, rogue_err) = finish(rogue, LIMIT);
+    let (status, err) = finish(plant, LIMIT);
+    let (real_status, real_err) = finish(real, LIMIT);
+    assert_eq!(rogue_status.code(), Some(3), "the rogue: {rogue_err}");
+    assert!(rogue_err.contains("admits one process only"), "{rogue_err}");
+    assert!(status.success(), "{err}");
+    // What a hand-started controller needs to authenticate its Welcome, printed.
+    assert!(err.contains(&format!("--plant-pid {plant_pid}")), "{err}");
+    assert!(real_status.success(), "the real controller: {real_err}");
+    let r = read_json(&out.join("report.json"));
+    assert_eq!(r["processes"]["controller_pid"].to_string(), real_pid);
+}

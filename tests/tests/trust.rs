@@ -198,7 +198,7 @@ fn a_rogue_publisher_is_never_obeyed_and_is_counted() {
     assert_eq!(r["ended"], "completed");
     assert_eq!(r["faults"].as_array().unwrap().len(), 0, "{}", r["faults"]);
     // Each refusal is said, with its reason; the controller says what it ignored.
-    for reason in ["layout", "claims a pid", "started its own controller"] {
+    for reason in ["layout", "claims a pid", "admits one process only"] {
         assert!(err.contains(reason), "no refusal for '{reason}':\n{err}");
     }
     assert!(

@@ -376,6 +376,11 @@ pub struct RunArgs {
     /// Who starts the controller.
     #[arg(long, value_enum, default_value_t = ControllerArg::Spawn)]
     pub controller: ControllerArg,
+    /// With --controller external: admit only the controller whose process has this pid; a
+    /// Hello from any other process is refused (code 3). Without it the first process of this
+    /// user to greet is admitted (docs/PROTOCOL.md, "What this does not stop").
+    #[arg(long, value_name = "PID")]
+    pub admit_pid: Option<u32>,
     /// The controller binary to spawn. [default: maglev-controller beside this binary]
     #[arg(long, value_name = "PATH")]
     pub controller_bin: Option<PathBuf>,

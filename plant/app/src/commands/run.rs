@@ -187,6 +187,9 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
     if args.lost_after == 0 {
         bail!("--lost-after must be at least 1");
     }
+    if args.admit_pid.is_some() && args.controller != ControllerArg::External {
+        bail!("--admit-pid binds an external run to one controller: it needs --controller external (the plant admits only the controller it starts anyway)");
+    }
     if !args.no_pin {
         let online = maglev_shared::rt::online_cores();
         for (flag, core) in [
@@ -238,6 +241,7 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
             },
         },
         controller: controller_source(args, run_id),
+        admit_pid: args.admit_pid,
         notify: controller_wait(args) == ControllerWaitArg::Event
             || args.controller == ControllerArg::External,
         plant_core: (!args.no_pin).then_some(args.plant_core),

@@ -25,9 +25,15 @@ pub fn attach<S: Service>(
     let child = match &cfg.controller {
         ControllerSource::Spawn(spec) => Some(supervisor.spawn(spec)?.0),
         ControllerSource::External => {
+            // What a controller started by hand needs: the run, and the pid its Welcome must
+            // come from (`--plant-pid`: a Welcome from any other process is ignored).
+            let bound = cfg
+                .admit_pid
+                .map_or_else(String::new, |p| format!(" (admitting pid {p} only)"));
             eprintln!(
-                "maglev-plant: waiting for a controller: maglev-controller --run-id {}",
-                link.run
+                "maglev-plant: waiting for a controller{bound}: maglev-controller --run-id {} --plant-pid {}",
+                link.run,
+                std::process::id()
             );
             None
         }
@@ -39,6 +45,7 @@ pub fn attach<S: Service>(
         detail: detail.to_string(),
     };
     let mut ctl = ControllerState::starting(child);
+    ctl.admit_pid = cfg.admit_pid;
     // Greetings are admitted or refused by the same rules as mid-run; a refused one does not
     // end the wait (a bad Hello next to a good controller must not abort the run).
     loop {

@@ -55,6 +55,8 @@ pub struct RunConfig {
     pub pace: Pace,
     pub waiting: Waiting,
     pub controller: ControllerSource,
+    /// An external run bound to the controller with this pid (`--admit-pid`).
+    pub admit_pid: Option<u32>,
     /// Notify the wake event after each sample (for controllers that wait on it).
     pub notify: bool,
     pub plant_core: Option<usize>,

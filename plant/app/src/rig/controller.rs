@@ -37,6 +37,9 @@ pub struct ControllerState {
     pub refused: u64,
     /// The plant's current child has not attached yet.
     child_unattached: bool,
+    /// An external run bound to one process (`--admit-pid`): greetings from any other pid are
+    /// refused.
+    pub admit_pid: Option<u32>,
 }
 
 /// A controller has (re)attached: its pid.
@@ -59,6 +62,7 @@ impl ControllerState {
             refused: 0,
             child_unattached: child.is_some(),
             child,
+            admit_pid: None,
         }
     }
 
@@ -96,6 +100,8 @@ impl ControllerState {
             if u64::from(c.pid()) != g.pid {
                 return Err(Refusal::NotStarted);
             }
+        } else if self.admit_pid.is_some_and(|p| u64::from(p) != g.pid) {
+            return Err(Refusal::NotStarted);
         } else if self.awaited() && !self.is_admitted(&g.peer) {
             return Err(Refusal::Busy);
         }

@@ -1,7 +1,8 @@
 //! The rig: wall time and processes around the physics — the iceoryx2 link, the controller's
 //! process, and the fixed-period loop with its deadlines and latency measurement.
 //!
-//! - [`config`]: what a run is asked to do; [`busy`]: whether its cores are someone else's; [`clock`]: the loop's time source;
+//! - [`config`]: what a run is asked to do; [`busy_cores`]: whether its cores are someone
+//!   else's; [`clock`]: the loop's time source;
 //! - [`link`]: the plant's end of the iceoryx2 channels; [`supervisor`]: the controller's process;
 //! - [`attach`]: admitting the first controller; [`controller`]: the controller as the plant
 //!   sees it (attached, lost, restarted);
@@ -17,7 +18,7 @@
 //! run's iceoryx2 files when it drops, whichever way the run ends.
 
 pub mod attach;
-pub mod busy;
+pub mod busy_cores;
 pub mod clock;
 pub mod config;
 pub mod controller;

@@ -117,7 +117,7 @@ fn prepare(model: &Model, cfg: &RunConfig) -> Result<Prepared, RigError> {
             .into_iter()
             .flatten()
             .collect();
-        super::busy::warnings(&cores)
+        super::busy_cores::warnings(&cores)
     } else {
         Vec::new()
     };
@@ -1137,6 +1137,7 @@ mod tests {
             period_ns: 1_000_000,
             deadline_ns: None,
             pace,
+            admit_pid: None,
             waiting: Waiting::Hybrid { spin_ns: 200_000 },
             controller: ControllerSource::External,
             notify: true,
