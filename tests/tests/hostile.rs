@@ -904,3 +904,36 @@ fn an_external_run_bound_by_admit_pid_refuses_the_first_greeter() {
     let r = read_json(&out.join("report.json"));
     assert_eq!(r["processes"]["controller_pid"].to_string(), real_pid);
 }
+
+#[test]
+fn every_shared_memory_file_of_a_run_is_the_users_own() {
+    use std::os::unix::fs::PermissionsExt;
+    let _serial = serial();
+    let out = scratch("modes").join("out");
+    let id = run_id("modes");
+    let mut cmd = plant();
+    cmd.args(with_sm(
+        &["run"],
+        &["--duration", "30", "--quiet", "--run-id", &id, "--out"],
+    ))
+    .arg(&out);
+    let plant = start(cmd);
+    wait_until_running(&out, LIMIT, Duration::from_millis(300));
+    let files = shm_files_of(&id);
+    let modes: Vec<(String, u32)> = files
+        .iter()
+        .filter_map(|f| {
+            let m = std::fs::metadata(Path::new("/dev/shm").join(f)).ok()?;
+            Some((f.clone(), m.permissions().mode() & 0o777))
+        })
+        .collect();
+    plant.signal(libc::SIGINT);
+    let _ = finish(plant, LIMIT);
+    assert!(
+        modes.iter().any(|(f, _)| f.ends_with("global_mgmt")),
+        "{modes:?}"
+    );
+    for (f, mode) in &modes {
+        assert_eq!(mode & 0o077, 0, "{f} is {mode:o}: others may open it");
+    }
+}
