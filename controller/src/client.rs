@@ -7,11 +7,11 @@
 use crate::{ControlLaw, LawError};
 use maglev_shared::clock::{monotonic_ns, sleep_until_ns, spin_until_ns};
 use maglev_shared::contract::{
-    Channel, Hello, Refusal, RunId, Welcome, ADMITTED, HANDSHAKE_MAGIC, HELLO, LAYOUT_HASH, READY,
-    SHUTDOWN_SEQ,
+    Channel, Hello, Refusal, RunId, Welcome, ADMITTED, HANDSHAKE_MAGIC, HELLO, READY, SHUTDOWN_SEQ,
 };
 use maglev_shared::faults::{ControllerFaults, FaultDirective};
 use maglev_shared::ipc::{self, IpcError, IpcNode, PeerId, Service};
+use maglev_shared::layout::LAYOUT_HASH;
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
 use maglev_shared::rt;
 use std::time::Duration;

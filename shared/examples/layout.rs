@@ -1,7 +1,7 @@
 //! Prints the layout hash and every message's size and field offsets (`maglev-plant contract`
 //! prints the whole contract, services included).
-use maglev_shared::contract::LAYOUT_HASH;
 use maglev_shared::layout::layouts;
+use maglev_shared::layout::LAYOUT_HASH;
 
 fn main() {
     println!("layout hash {LAYOUT_HASH:016x}");

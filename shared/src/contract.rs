@@ -5,7 +5,7 @@
 //! Connection sequence (docs/PROTOCOL.md):
 //! 1. the plant creates every service of the run, then starts (or waits for) the controller;
 //! 2. the controller opens `hello` and `welcome` and publishes [`Hello`] (`kind = HELLO`) with
-//!    its [`layout_hash`] until it receives a [`Welcome`];
+//!    its layout hash (`layout::LAYOUT_HASH`) until it receives a [`Welcome`];
 //! 3. the plant answers with `Welcome { accepted: ADMITTED }`, or with a [`Refusal`] code (the
 //!    layout or protocol differs, another controller is admitted, the greeter is not the process
 //!    the plant started, or the Hello's pid is not its sender's); a refused greeter is ignored
@@ -26,32 +26,6 @@ pub const PROTOCOL_VERSION: u32 = 4;
 /// `b"MAGLEVH1"`, little-endian: identifies handshake messages.
 pub const HANDSHAKE_MAGIC: u64 = u64::from_le_bytes(*b"MAGLEVH1");
 
-const fn fnv1a(words: &[u64]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut i = 0;
-    while i < words.len() {
-        let bytes = words[i].to_le_bytes();
-        let mut j = 0;
-        while j < 8 {
-            h ^= bytes[j] as u64;
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-            j += 1;
-        }
-        i += 1;
-    }
-    h
-}
-
-/// A hash of every message's layout — size, alignment and the offset of every field, nested
-/// structs included — with the capacity and the protocol version ([`crate::layout`] lists
-/// them). Both processes compute it at compile time; they talk only if they agree. (Names do not
-/// enter: a renamed field keeps its place; a reordered, added or removed one changes the hash.)
-pub const LAYOUT_HASH: u64 = fnv1a(crate::layout::LAYOUT_WORDS);
-
-pub const fn layout_hash() -> u64 {
-    LAYOUT_HASH
-}
-
 /// A [`StateSample`] with this `seq` ends the run: the controller exits cleanly.
 pub const SHUTDOWN_SEQ: u64 = u64::MAX;
 
@@ -70,18 +44,6 @@ pub struct Hello {
     pub protocol: u32,
     pub kind: u32,
     pub pid: u64,
-}
-
-impl Hello {
-    pub fn new(kind: u32) -> Self {
-        Self {
-            magic: HANDSHAKE_MAGIC,
-            layout_hash: LAYOUT_HASH,
-            protocol: PROTOCOL_VERSION,
-            kind,
-            pid: std::process::id() as u64,
-        }
-    }
 }
 
 /// `Welcome::accepted` of an admitted controller.
@@ -308,11 +270,5 @@ mod tests {
         assert_eq!(std::mem::size_of::<Hello>(), 32);
         assert_eq!(std::mem::size_of::<Welcome>(), 32);
         assert_eq!(HANDSHAKE_MAGIC.to_le_bytes(), *b"MAGLEVH1");
-    }
-
-    #[test]
-    fn layout_hash_depends_on_the_layout() {
-        assert_ne!(LAYOUT_HASH, 0);
-        assert_ne!(fnv1a(&[1, 2, 3]), fnv1a(&[1, 2, 4]));
     }
 }

@@ -1,9 +1,9 @@
 //! Every message's layout, listed once. The list makes both the layout hash (at compile time,
-//! [`crate::contract::LAYOUT_HASH`]) and the tables that `maglev-plant contract` prints and
+//! [`LAYOUT_HASH`]) and the tables that `maglev-plant contract` prints and
 //! docs/PROTOCOL.md embeds, so the hash, the code and the document cannot drift apart: adding,
 //! removing or moving a field changes all three, and a test fails until the document follows.
 
-use crate::contract::{Channel, Hello, RunId, Welcome, PROTOCOL_VERSION};
+use crate::contract::{Channel, Hello, RunId, Welcome, HANDSHAKE_MAGIC, PROTOCOL_VERSION};
 use crate::faults::FaultDirective;
 use crate::ipc::qos;
 use crate::messages::{CarSample, Command, ControllerSetup, MagnetSample, StateSample};
@@ -74,6 +74,42 @@ pub struct Contract {
     pub layouts: Vec<Layout>,
 }
 
+const fn fnv1a(words: &[u64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut i = 0;
+    while i < words.len() {
+        let bytes = words[i].to_le_bytes();
+        let mut j = 0;
+        while j < 8 {
+            h ^= bytes[j] as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            j += 1;
+        }
+        i += 1;
+    }
+    h
+}
+
+/// A hash of every message's layout — size, alignment and the offset of every field, nested
+/// structs included — with the capacity and the protocol version ([`crate::layout`] lists
+/// them). Both processes compute it at compile time; they talk only if they agree. (Names do not
+/// enter: a renamed field keeps its place; a reordered, added or removed one changes the hash.)
+pub const LAYOUT_HASH: u64 = fnv1a(LAYOUT_WORDS);
+
+/// A controller's greeting carries the hash, so it is made here, beside it (the handshake's
+/// types in [`crate::contract`] know nothing of the layouts).
+impl Hello {
+    pub fn new(kind: u32) -> Self {
+        Self {
+            magic: HANDSHAKE_MAGIC,
+            layout_hash: LAYOUT_HASH,
+            protocol: PROTOCOL_VERSION,
+            kind,
+            pid: std::process::id() as u64,
+        }
+    }
+}
+
 /// The contract for run `run`.
 pub fn contract(run: &RunId) -> Contract {
     use crate::contract as c;
@@ -104,7 +140,7 @@ pub fn contract(run: &RunId) -> Contract {
         .collect();
     Contract {
         protocol_version: PROTOCOL_VERSION,
-        layout_hash: format!("{:016x}", c::LAYOUT_HASH),
+        layout_hash: format!("{:016x}", LAYOUT_HASH),
         max_magnets: MAX_MAGNETS,
         run_id: run.to_string(),
         iceoryx2_prefix: run.prefix(),
@@ -350,6 +386,12 @@ messages! {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn layout_hash_depends_on_the_layout() {
+        assert_ne!(LAYOUT_HASH, 0);
+        assert_ne!(fnv1a(&[1, 2, 3]), fnv1a(&[1, 2, 4]));
+    }
 
     #[test]
     fn every_field_of_every_message_is_listed_and_the_tables_tile_each_struct() {

@@ -92,36 +92,7 @@ pub struct Summary {
     pub modules: Vec<ModuleSummary>,
 }
 
-/// A thread's counts from the kernel (`getrusage(RUSAGE_THREAD)`), or their growth over an
-/// interval.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ThreadUsage {
-    pub minor_faults: u64,
-    pub major_faults: u64,
-    /// The thread gave up the CPU (a sleep, a blocking call).
-    pub voluntary_switches: u64,
-    /// The thread was preempted: something else ran on its core while it wanted to run.
-    pub involuntary_switches: u64,
-    /// CPU time, user and system (ns).
-    pub cpu_ns: u64,
-}
-
-impl ThreadUsage {
-    /// The growth from `earlier` to `self`.
-    pub fn since(&self, earlier: &Self) -> Self {
-        Self {
-            minor_faults: self.minor_faults.saturating_sub(earlier.minor_faults),
-            major_faults: self.major_faults.saturating_sub(earlier.major_faults),
-            voluntary_switches: self
-                .voluntary_switches
-                .saturating_sub(earlier.voluntary_switches),
-            involuntary_switches: self
-                .involuntary_switches
-                .saturating_sub(earlier.involuntary_switches),
-            cpu_ns: self.cpu_ns.saturating_sub(earlier.cpu_ns),
-        }
-    }
-}
+pub use crate::rt::ThreadUsage;
 
 /// The loop's timing over a real-time run (`report.json` → `"loop"`), times in ns.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

@@ -208,15 +208,46 @@ macro_rules! lossy_print {
     ($($arg:tt)*) => { $crate::rt::write_stdout(format_args!($($arg)*)) };
 }
 
+/// A thread's counts from the kernel (`getrusage(RUSAGE_THREAD)`), or their growth over an
+/// interval.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ThreadUsage {
+    pub minor_faults: u64,
+    pub major_faults: u64,
+    /// The thread gave up the CPU (a sleep, a blocking call).
+    pub voluntary_switches: u64,
+    /// The thread was preempted: something else ran on its core while it wanted to run.
+    pub involuntary_switches: u64,
+    /// CPU time, user and system (ns).
+    pub cpu_ns: u64,
+}
+
+impl ThreadUsage {
+    /// The growth from `earlier` to `self`.
+    pub fn since(&self, earlier: &Self) -> Self {
+        Self {
+            minor_faults: self.minor_faults.saturating_sub(earlier.minor_faults),
+            major_faults: self.major_faults.saturating_sub(earlier.major_faults),
+            voluntary_switches: self
+                .voluntary_switches
+                .saturating_sub(earlier.voluntary_switches),
+            involuntary_switches: self
+                .involuntary_switches
+                .saturating_sub(earlier.involuntary_switches),
+            cpu_ns: self.cpu_ns.saturating_sub(earlier.cpu_ns),
+        }
+    }
+}
+
 /// The calling thread's counts from the kernel: page faults, context switches, CPU time.
-pub fn thread_usage() -> crate::report::ThreadUsage {
+pub fn thread_usage() -> ThreadUsage {
     // SAFETY: getrusage writes the struct it is given; RUSAGE_THREAD is the calling thread.
     let mut u: libc::rusage = unsafe { std::mem::zeroed() };
     unsafe {
         libc::getrusage(libc::RUSAGE_THREAD, &mut u);
     }
     let ns = |t: libc::timeval| t.tv_sec as u64 * 1_000_000_000 + t.tv_usec as u64 * 1_000;
-    crate::report::ThreadUsage {
+    ThreadUsage {
         minor_faults: u.ru_minflt as u64,
         major_faults: u.ru_majflt as u64,
         voluntary_switches: u.ru_nvcsw as u64,

@@ -257,8 +257,9 @@ fn the_readme_exit_status_table_is_the_codes_the_plant_exits_with() {
 #[test]
 fn protocol_md_states_the_contract_the_code_has() {
     use maglev_plant_app::commands::contract::markdown;
-    use maglev_shared::contract::{RunId, LAYOUT_HASH, PROTOCOL_VERSION};
+    use maglev_shared::contract::{RunId, PROTOCOL_VERSION};
     use maglev_shared::layout::contract;
+    use maglev_shared::layout::LAYOUT_HASH;
     let doc = std::fs::read_to_string(root().join("docs/PROTOCOL.md")).unwrap();
     let expected = markdown(&contract(&RunId::new("RUN-ID").unwrap()));
     assert!(
@@ -312,7 +313,8 @@ fn outputs_md_names_every_report_key() {
 /// the hash the code computes: a client in another language can check its own layouts so.
 #[test]
 fn protocol_md_hash_recipe_gives_the_layout_hash() {
-    use maglev_shared::contract::{RunId, LAYOUT_HASH};
+    use maglev_shared::contract::RunId;
+    use maglev_shared::layout::LAYOUT_HASH;
     let doc = std::fs::read_to_string(root().join("docs/PROTOCOL.md")).unwrap();
     for stated in [
         "64-bit FNV-1a (offset basis `0xcbf29ce484222325`, prime `0x100000001b3`",

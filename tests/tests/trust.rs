@@ -3,8 +3,9 @@
 //! setups and greets the plant with a wrong layout, a false pid and a right hash mid-run. The car
 //! must not feel any of it (lockstep = simulate, bit for bit), and the report must count it.
 
-use maglev_shared::contract::{Channel, Hello, RunId, HELLO, LAYOUT_HASH, SHUTDOWN_SEQ};
+use maglev_shared::contract::{Channel, Hello, RunId, HELLO, SHUTDOWN_SEQ};
 use maglev_shared::ipc::{self, Ipc};
+use maglev_shared::layout::LAYOUT_HASH;
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
 use maglev_tests::*;
 use std::sync::atomic::{AtomicBool, Ordering};

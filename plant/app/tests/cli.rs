@@ -171,7 +171,7 @@ fn contract_json_gives_what_a_client_is_generated_from() {
     let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(
         c["layout_hash"],
-        format!("{:016x}", maglev_shared::contract::LAYOUT_HASH)
+        format!("{:016x}", maglev_shared::layout::LAYOUT_HASH)
     );
     assert_eq!(
         c["protocol_version"],

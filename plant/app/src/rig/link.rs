@@ -3,11 +3,12 @@
 
 use maglev_shared::clock::monotonic_ns;
 use maglev_shared::contract::{
-    Channel, Hello, Refusal, RunId, Welcome, ADMITTED, HANDSHAKE_MAGIC, HELLO, LAYOUT_HASH,
-    PROTOCOL_VERSION, READY, SHUTDOWN_SEQ,
+    Channel, Hello, Refusal, RunId, Welcome, ADMITTED, HANDSHAKE_MAGIC, HELLO, PROTOCOL_VERSION,
+    READY, SHUTDOWN_SEQ,
 };
 use maglev_shared::faults::FaultDirective;
 use maglev_shared::ipc::{self, IpcError, IpcNode, PeerId, Received, Service};
+use maglev_shared::layout::LAYOUT_HASH;
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
 use maglev_shared::telemetry::Telemetry;
 
