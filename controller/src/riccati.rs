@@ -96,31 +96,7 @@ pub fn solve_care(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
 ) -> Result<DMatrix<f64>, RiccatiError> {
-    let n = a.nrows();
-    let m = b.ncols();
-    check_shape("A", a, n, n)?;
-    check_shape("B", b, n, m)?;
-    check_shape("Q", q, n, n)?;
-    check_shape("R", r, m, m)?;
-    if n == 0 {
-        return Err(RiccatiError::Empty { name: "A" });
-    }
-    if m == 0 {
-        return Err(RiccatiError::Empty { name: "B" });
-    }
-    for (name, mat) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
-        check_finite(name, mat)?;
-    }
-    check_symmetric("Q", q)?;
-    check_symmetric("R", r)?;
-
-    // S = B R⁻¹ B' through the Cholesky factor, which also proves R > 0.
-    let r_chol = r
-        .clone()
-        .cholesky()
-        .ok_or(RiccatiError::RNotPositiveDefinite)?;
-    let s = b * r_chol.solve(&b.transpose());
-    let s = symmetrize(&s);
+    let (n, s) = checked_gain_weight(a, b, q, r)?;
 
     let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
     h.view_mut((0, 0), (n, n)).copy_from(a);
@@ -207,33 +183,9 @@ pub fn solve_dare(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
 ) -> Result<DMatrix<f64>, RiccatiError> {
-    let n = a.nrows();
-    let m = b.ncols();
-    check_shape("A", a, n, n)?;
-    check_shape("B", b, n, m)?;
-    check_shape("Q", q, n, n)?;
-    check_shape("R", r, m, m)?;
-    if n == 0 {
-        return Err(RiccatiError::Empty { name: "A" });
-    }
-    if m == 0 {
-        return Err(RiccatiError::Empty { name: "B" });
-    }
-    for (name, mat) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
-        check_finite(name, mat)?;
-    }
-    check_symmetric("Q", q)?;
-    check_symmetric("R", r)?;
-    let r_chol = r
-        .clone()
-        .cholesky()
-        .ok_or(RiccatiError::RNotPositiveDefinite)?;
+    let (n, g0) = checked_gain_weight(a, b, q, r)?;
     let identity = DMatrix::<f64>::identity(n, n);
-    let (mut ak, mut gk, mut hk) = (
-        a.clone(),
-        symmetrize(&(b * r_chol.solve(&b.transpose()))),
-        q.clone(),
-    );
+    let (mut ak, mut gk, mut hk) = (a.clone(), g0, q.clone());
     let mut change = f64::INFINITY;
     for _ in 0..MAX_DOUBLINGS {
         let w = (&identity + &gk * &hk).lu().try_inverse().ok_or(
@@ -356,6 +308,39 @@ fn norm1(m: &DMatrix<f64>) -> f64 {
     m.column_iter()
         .map(|c| c.iter().map(|x| x.abs()).sum::<f64>())
         .fold(0.0, f64::max)
+}
+
+/// Both equations' checks of their inputs (shapes, non-empty, finite, Q and R symmetric, R > 0)
+/// and the weight they share: `n` and `S = B R⁻¹ B'` (through R's Cholesky factor, which is what
+/// proves R positive definite), symmetrised.
+fn checked_gain_weight(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<(usize, DMatrix<f64>), RiccatiError> {
+    let n = a.nrows();
+    let m = b.ncols();
+    check_shape("A", a, n, n)?;
+    check_shape("B", b, n, m)?;
+    check_shape("Q", q, n, n)?;
+    check_shape("R", r, m, m)?;
+    if n == 0 {
+        return Err(RiccatiError::Empty { name: "A" });
+    }
+    if m == 0 {
+        return Err(RiccatiError::Empty { name: "B" });
+    }
+    for (name, mat) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
+        check_finite(name, mat)?;
+    }
+    check_symmetric("Q", q)?;
+    check_symmetric("R", r)?;
+    let r_chol = r
+        .clone()
+        .cholesky()
+        .ok_or(RiccatiError::RNotPositiveDefinite)?;
+    Ok((n, symmetrize(&(b * r_chol.solve(&b.transpose())))))
 }
 
 fn symmetrize(m: &DMatrix<f64>) -> DMatrix<f64> {

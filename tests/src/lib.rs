@@ -263,3 +263,40 @@ pub fn wait_until_running(out: &Path, limit: Duration, settle: Duration) {
 pub fn run_id(tag: &str) -> String {
     format!("t{}-{tag}", std::process::id() % 100_000)
 }
+
+/// The python of a virtual environment `target/NAME` in which `import` succeeds, made with
+/// `packages` from PyPI on first use (the Python tests' clients and readers).
+pub fn python_venv(name: &str, import: &str, packages: &[&str]) -> PathBuf {
+    let venv = workspace_root().join("target").join(name);
+    let py = venv.join("bin/python");
+    let ready = |py: &Path| {
+        Command::new(py)
+            .args(["-c", &format!("import {import}")])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if !ready(&py) {
+        let o = Command::new("python3")
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .output()
+            .expect("python3 runs");
+        assert!(
+            o.status.success(),
+            "python3 -m venv: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let o = Command::new(&py)
+            .args(["-m", "pip", "install", "--quiet"])
+            .args(packages)
+            .output()
+            .expect("pip runs");
+        assert!(
+            o.status.success(),
+            "pip install {packages:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    assert!(ready(&py), "`import {import}` fails in {}", venv.display());
+    py
+}

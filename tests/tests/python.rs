@@ -6,7 +6,6 @@
 
 use maglev_tests::*;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 use std::time::Duration;
 
@@ -19,39 +18,7 @@ fn root() -> PathBuf {
 /// The virtual environment's python, with iceoryx2 0.10.0 installed (made on first use).
 fn python() -> &'static PathBuf {
     static PY: OnceLock<PathBuf> = OnceLock::new();
-    PY.get_or_init(|| {
-        let venv = root().join("target/python-venv");
-        let py = venv.join("bin/python");
-        let ready = |py: &Path| {
-            Command::new(py)
-                .args(["-c", "import iceoryx2"])
-                .output()
-                .is_ok_and(|o| o.status.success())
-        };
-        if !ready(&py) {
-            let o = Command::new("python3")
-                .args(["-m", "venv"])
-                .arg(&venv)
-                .output()
-                .expect("python3 runs");
-            assert!(
-                o.status.success(),
-                "python3 -m venv: {}",
-                String::from_utf8_lossy(&o.stderr)
-            );
-            let o = Command::new(&py)
-                .args(["-m", "pip", "install", "--quiet", "iceoryx2==0.10.0"])
-                .output()
-                .expect("pip runs");
-            assert!(
-                o.status.success(),
-                "pip install iceoryx2==0.10.0: {}",
-                String::from_utf8_lossy(&o.stderr)
-            );
-        }
-        assert!(ready(&py), "iceoryx2 does not import in {}", venv.display());
-        py
-    })
+    PY.get_or_init(|| python_venv("python-venv", "iceoryx2", &["iceoryx2==0.10.0"]))
 }
 
 /// A wrapper the plant starts as its controller (`--controller-bin`), passing its flags on,

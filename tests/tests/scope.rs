@@ -519,44 +519,11 @@ with open(sys.argv[1], "rb") as f:
 
 /// A virtual environment with PyPI's mcap and mcap-ros2-support (made on first use).
 fn python_mcap() -> PathBuf {
-    let venv = root().join("target/python-venv-mcap");
-    let py = venv.join("bin/python");
-    let ready = |py: &Path| {
-        Command::new(py)
-            .args(["-c", "import mcap, mcap_ros2.decoder"])
-            .output()
-            .is_ok_and(|o| o.status.success())
-    };
-    if !ready(&py) {
-        let o = Command::new("python3")
-            .args(["-m", "venv"])
-            .arg(&venv)
-            .output()
-            .unwrap();
-        assert!(
-            o.status.success(),
-            "venv: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        let o = Command::new(&py)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "mcap==1.6.0",
-                "mcap-ros2-support==0.6.0",
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            o.status.success(),
-            "pip: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-    }
-    assert!(ready(&py));
-    py
+    python_venv(
+        "python-venv-mcap",
+        "mcap, mcap_ros2.decoder",
+        &["mcap==1.6.0", "mcap-ros2-support==0.6.0"],
+    )
 }
 
 #[test]
