@@ -215,15 +215,8 @@ pub fn node<S: Service>(run: &RunId, name: &str) -> Result<IpcNode<S>, IpcError>
 /// readable and writable by everyone; like every other file of the run it is the user's own.
 fn owner_only_management_segment(run: &RunId) {
     use std::os::unix::fs::PermissionsExt;
-    let prefix = run.prefix();
-    for e in std::fs::read_dir("/dev/shm")
-        .into_iter()
-        .flatten()
-        .flatten()
-    {
-        let name = e.file_name();
-        let name = name.to_string_lossy();
-        if name.starts_with(&prefix) && name.ends_with("global_mgmt") {
+    for e in segments_of(run) {
+        if e.file_name().to_string_lossy().ends_with("global_mgmt") {
             let _ = std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o600));
         }
     }
@@ -491,16 +484,8 @@ const ABANDONED_AFTER: std::time::Duration = std::time::Duration::from_millis(50
 /// Removes the run's shared-memory segments in /dev/shm that have no size and are older than
 /// [`ABANDONED_AFTER`]; returns how many.
 fn remove_abandoned_segments(run: &RunId) -> usize {
-    let prefix = run.prefix();
     let mut removed = 0;
-    for e in std::fs::read_dir("/dev/shm")
-        .into_iter()
-        .flatten()
-        .flatten()
-    {
-        if !e.file_name().to_string_lossy().starts_with(&prefix) {
-            continue;
-        }
+    for e in segments_of(run) {
         let abandoned = e.metadata().is_ok_and(|m| {
             m.len() == 0
                 && m.modified()
@@ -538,31 +523,30 @@ impl<S: Service> Drop for Leftovers<S> {
     }
 }
 
-/// Removes the run's last iceoryx2 file — a small management segment in /dev/shm that iceoryx2
-/// keeps per prefix — once no node of the run is alive. The one cleaner of a run's leftovers.
+/// Removes every file the run still has — the small management segment in /dev/shm that
+/// iceoryx2 keeps per prefix, and what iceoryx2 cannot clean: a controller killed while it was
+/// creating its node (rapid kill/restart schedules) leaves a node listed as undefined, never
+/// dead — once no node of the run is alive. The one cleaner of a run's leftovers.
 pub fn remove_leftovers<S: Service>(run: &RunId) {
     if alive_nodes::<S>(run) > 0 {
         return;
     }
-    let prefix = run.prefix();
-    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-        for e in entries.flatten() {
-            let name = e.file_name();
-            let name = name.to_string_lossy();
-            if name.starts_with(&prefix) && name.ends_with("global_mgmt") {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-    // What iceoryx2 cannot clean: a controller killed while it was creating its node (rapid
-    // kill/restart schedules) leaves a node iceoryx2 lists as undefined, never dead. With no
-    // node of the run alive, every file of the run is such a leftover.
     remove_paths(
         project_files()
             .into_iter()
             .filter(|(r, _)| r == run.as_str())
             .map(|(_, p)| p),
     );
+}
+
+/// The run's files in /dev/shm (its iceoryx2 prefix).
+fn segments_of(run: &RunId) -> impl Iterator<Item = std::fs::DirEntry> {
+    let prefix = run.prefix();
+    std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(move |e| e.file_name().to_string_lossy().starts_with(&prefix))
 }
 
 /// Removes files and node folders.
