@@ -708,3 +708,31 @@ fn viewer_md_states_the_viewers_constants() {
         "docs/img/scope-page.png is a PNG"
     );
 }
+
+#[test]
+fn campaigns_md_example_is_a_campaign_and_its_tables_name_every_key() {
+    use maglev_plant_app::campaign::spec;
+    let doc = std::fs::read_to_string(root().join("docs/CAMPAIGNS.md")).unwrap();
+    let block = doc
+        .split("```toml\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("a toml example");
+    let table: toml::Table = block.parse().expect("the example is TOML");
+    let c = spec::parse(&table, &root().join("docs"), "CAMPAIGNS.md")
+        .unwrap_or_else(|e| panic!("the example is refused: {e:#}"));
+    assert_eq!(c.cases.len(), 2);
+    for key in spec::EXPECT_KEYS {
+        assert!(
+            doc.contains(&format!("| `{key}")) || doc.contains(&format!(", `{key} = X`")),
+            "CAMPAIGNS.md does not explain expect.{key}"
+        );
+    }
+    assert!(doc.contains("`margin_<dimension>_min = X`"));
+    for key in spec::TOP_KEYS.iter().chain(&spec::CASE_KEYS) {
+        assert!(
+            doc.contains(&format!("`{key}`")),
+            "CAMPAIGNS.md does not name the key {key}"
+        );
+    }
+}

@@ -38,7 +38,11 @@ pub enum Command {
     /// A controller's timing margins — delay, jitter, drop rate, stall, period — predicted,
     /// found by bisection in simulated time, and confirmed by real-time runs at 0.8× and 1.25×.
     Margins(Box<MarginsArgs>),
-    /// Join the shard files of `studies --shard I/N` (or `margins --shard I/N`) runs into the
+    /// Timing tests as a suite: the cases of a campaign file (runs, simulations, margins, each
+    /// with its expectations) run in order, judged from their outputs, the results as JUnit XML,
+    /// Markdown and JSON; exit 9 if a case failed (docs/CAMPAIGNS.md).
+    Campaign(CampaignArgs),
+    /// Join the shard files of `studies`, `margins` or `campaign --shard I/N` runs into the
     /// files one unsharded run writes.
     Merge(MergeArgs),
     /// The plant ↔ controller contract as this plant sees it: protocol version, layout hash,
@@ -582,6 +586,32 @@ pub struct MarginsArgs {
     #[arg(long)]
     pub quiet: bool,
     /// Replace a run already in --out, whole (without it, such an --out is refused; a
+    /// directory holding anything else is never replaced).
+    #[arg(long)]
+    pub overwrite: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CampaignArgs {
+    /// The campaign file: `[[case]]` tables with `name`, `args` (the command line after
+    /// maglev-plant) and `expect`; an optional `controller` under test (docs/CAMPAIGNS.md).
+    #[arg(value_name = "FILE.toml")]
+    pub file: PathBuf,
+    /// Output directory: every case's outputs (cases/), its logs (logs/), campaign.json,
+    /// campaign.md, junit.xml.
+    #[arg(long, value_name = "DIR", default_value = "runs/campaign")]
+    pub out: PathBuf,
+    /// Also write the JUnit XML here (for a CI that looks for it in one place).
+    #[arg(long, value_name = "FILE.xml")]
+    pub junit: Option<PathBuf>,
+    /// Run only the I-th of N slices of the cases (0 ≤ I < N), every case whose index is I
+    /// modulo N; `maglev-plant merge` joins the slices.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    pub shard: Option<crate::shard::Shard>,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Replace a campaign already in --out, whole (without it, such an --out is refused; a
     /// directory holding anything else is never replaced).
     #[arg(long)]
     pub overwrite: bool,

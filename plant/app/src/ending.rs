@@ -23,6 +23,8 @@ pub enum Ending {
     ControllerLost,
     /// The solver's iteration did not converge in more than [`UNCONVERGED_LIMIT`] of steps.
     Unconverged,
+    /// A campaign case did not show what it expects (or could not be judged).
+    CasesFailed,
 }
 
 /// A command stopped by one of [`maglev_shared::rt::STOP_SIGNALS`] before it was done: the error
@@ -59,12 +61,13 @@ impl Ending {
             Self::NonFinite => 6,
             Self::LeftRail => 7,
             Self::Unsurvivable => 8,
+            Self::CasesFailed => 9,
             Self::Interrupted => 130,
         }
     }
 
     /// Every ending with its code and meaning, for `--help` and the README.
-    pub const ALL: [Self; 8] = [
+    pub const ALL: [Self; 9] = [
         Self::Ok,
         Self::Contact,
         Self::Unconverged,
@@ -72,6 +75,7 @@ impl Ending {
         Self::NonFinite,
         Self::LeftRail,
         Self::Unsurvivable,
+        Self::CasesFailed,
         Self::Interrupted,
     ];
 
@@ -86,6 +90,7 @@ impl Ending {
             Self::NonFinite => "non_finite",
             Self::LeftRail => "left_rail",
             Self::Unsurvivable => "unsurvivable",
+            Self::CasesFailed => "cases_failed",
         }
     }
 
@@ -102,6 +107,7 @@ impl Ending {
                 "a magnet left the model's physical range (gap or offset beyond 5 h_z0, or through the rail): the car has left the rail"
             }
             Self::Unsurvivable => "an acceleration above 10 g outside contact: no car survives it",
+            Self::CasesFailed => "campaign: a case failed its expectations or could not be judged (junit.xml says which)",
             Self::Interrupted => {
                 "interrupted (SIGINT, SIGTERM, SIGHUP, SIGQUIT or SIGUSR1); the results so far are written"
             }

@@ -20,6 +20,7 @@ macro_rules! eprint { ($($t:tt)*) => { maglev_shared::lossy_eprint!($($t)*) } }
 macro_rules! println { ($($t:tt)*) => { maglev_shared::lossy_println!($($t)*) } }
 macro_rules! print { ($($t:tt)*) => { maglev_shared::lossy_print!($($t)*) } }
 
+pub mod campaign;
 pub mod cli;
 pub mod commands;
 pub mod ending;

@@ -43,9 +43,18 @@ fn dispatch(cli: Cli) -> Result<Ending> {
         }),
         Command::Margins(args) => margins::run(*args),
         Command::Contract(args) => done(contract::run(&args)),
-        Command::Merge(args) => done(match crate::shard::command_of(&args.dirs)?.as_str() {
-            "margins" => crate::margins::merge(&args.dirs, &args.out, args.overwrite),
-            _ => crate::studies::merge(&args.dirs, &args.out, args.overwrite),
+        Command::Campaign(args) => crate::campaign::run(&crate::campaign::CampaignConfig {
+            file: args.file,
+            out: args.out,
+            junit: args.junit,
+            shard: args.shard,
+            overwrite: args.overwrite,
+            progress: !args.quiet,
         }),
+        Command::Merge(args) => match crate::shard::command_of(&args.dirs)?.as_str() {
+            "margins" => done(crate::margins::merge(&args.dirs, &args.out, args.overwrite)),
+            "campaign" => crate::campaign::merge(&args.dirs, &args.out, args.overwrite),
+            _ => done(crate::studies::merge(&args.dirs, &args.out, args.overwrite)),
+        },
     }
 }
