@@ -9,7 +9,7 @@ use maglev_shared::clock::{monotonic_ns, sleep_until_ns, spin_until_ns};
 use maglev_shared::contract::{
     Channel, Hello, Refusal, RunId, Welcome, ADMITTED, HANDSHAKE_MAGIC, HELLO, READY, SHUTDOWN_SEQ,
 };
-use maglev_shared::faults::{ControllerFaults, FaultDirective};
+use maglev_shared::faults::{ControllerFaults, FaultDirective, Swap};
 use maglev_shared::ipc::{self, IpcError, IpcNode, PeerId, Service};
 use maglev_shared::layout::LAYOUT_HASH;
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
@@ -360,6 +360,8 @@ fn serve<S: Service>(
     let mut cmd = Command::default();
     let mut last_seen = monotonic_ns();
     let mut in_flight = InFlight::default();
+    let mut last_sent: Option<Command> = None;
+    let mut held: Option<Command> = None;
     poll_faults(faults, &ports.control, plant, foreign)?;
     while !rt::stop_requested() {
         in_flight.send_due(&ports.command)?;
@@ -388,6 +390,10 @@ fn serve<S: Service>(
                     continue;
                 }
                 law.update(&sample, &mut cmd);
+                if m.overrun_ns > 0 {
+                    // The compute stretched: busy, reading nothing, until it is done.
+                    spin_until_ns(monotonic_ns() + m.overrun_ns);
+                }
                 if m.corrupt {
                     let bad = if sample.seq % 2 == 0 { f64::NAN } else { 1.0e6 };
                     cmd.voltage_v[..cmd.magnets as usize].fill(bad);
@@ -402,11 +408,31 @@ fn serve<S: Service>(
                     in_flight.send_due(&ports.command)?;
                     continue;
                 }
+                if m.swap == Swap::First {
+                    // Held back until the next reply has gone (a wrong sequence).
+                    held = Some(cmd);
+                    continue;
+                }
                 cmd.sent_ns = monotonic_ns();
                 if let Some(f) = cfg.before_send {
                     f(&mut cmd);
                 }
-                ipc::send(&ports.command, Channel::Command, cmd)?;
+                // A repetition sends the last reply again, as it was, in place of this one.
+                let out = match (m.repeat, last_sent) {
+                    (true, Some(last)) => last,
+                    (true, None) => continue,
+                    (false, _) => cmd,
+                };
+                ipc::send(&ports.command, Channel::Command, out)?;
+                last_sent = Some(out);
+                if let Some(mut h) = held.take() {
+                    h.sent_ns = monotonic_ns();
+                    ipc::send(&ports.command, Channel::Command, h)?;
+                    last_sent = Some(h);
+                }
+                if m.insert {
+                    ipc::send(&ports.command, Channel::Command, cmd.stale())?;
+                }
             }
             None => {
                 match &ports.wake {

@@ -10,7 +10,7 @@
 use crate::model::Model;
 use crate::observe::Observer;
 use crate::simulation::{Simulation, StepReport};
-use crate::timing::{Arrivals, Emulation, EmulationError, Fate};
+use crate::timing::{Arrivals, Delivered, Emulation, EmulationError, Fate};
 use maglev_controller::{ControlLaw, LawError};
 use maglev_shared::messages::{Command, StateSample};
 use maglev_shared::report::Summary;
@@ -26,12 +26,18 @@ pub enum ClosedLoopError {
 /// What the emulated timing did over a run.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct TimingCounts {
-    /// Samples whose reply never acted: dropped, lost to a stall, or rejected as corrupt.
+    /// Samples whose reply never acted: dropped, lost to a stall or to a controller still busy
+    /// (an overrun), held back and superseded, rejected as corrupt, or replaced by a duplicate.
     pub dropped: u64,
     pub stalled: u64,
+    pub busy: u64,
     pub rejected: u64,
     pub late_applied: u64,
     pub late_discarded: u64,
+    /// Commands discarded for a sequence number received before (repetitions, insertions).
+    pub duplicates: u64,
+    /// Commands that arrived after a later one (reordered, overtaken).
+    pub out_of_order: u64,
 }
 
 /// A simulation and, for a controlled vehicle, its control law.
@@ -93,6 +99,8 @@ impl ClosedLoop {
         TimingCounts {
             late_applied: self.arrivals.late_applied,
             late_discarded: self.arrivals.late_discarded,
+            duplicates: self.arrivals.duplicates,
+            out_of_order: self.arrivals.out_of_order,
             ..self.counts
         }
     }
@@ -102,17 +110,22 @@ impl ClosedLoop {
     pub fn control(&mut self) -> &Command {
         let seq = self.sim.step_index();
         let fate = self.emulation.fate(seq);
+        // A stalled or still busy controller does not read the sample.
         if let Some(law) = self.law.as_mut() {
-            if fate != Fate::Stalled {
+            if !matches!(fate, Fate::Stalled | Fate::Busy) {
                 self.sim.sample(&mut self.sample);
                 law.update(&self.sample, &mut self.cmd);
             }
         }
         match fate {
-            Fate::Arrives(due) => self.arrivals.arrive(due, &self.cmd),
             Fate::Dropped => self.counts.dropped += 1,
             Fate::Stalled => self.counts.stalled += 1,
+            Fate::Busy => self.counts.busy += 1,
             Fate::Corrupt => self.counts.rejected += 1,
+            Fate::Held | Fate::Arrives(..) => {}
+        }
+        if self.emulation.deliver(fate, &self.cmd, &mut self.arrivals) == Delivered::Duplicate {
+            self.counts.dropped += 1;
         }
         &self.cmd
     }

@@ -8,7 +8,7 @@
 //! simulated time: the scenario's fixed delay and its timing faults, decided per sample by the
 //! same [`ControllerFaults`] a real controller carries out.
 
-use maglev_shared::faults::{ControllerFaults, Fault, FaultDirective};
+use maglev_shared::faults::{ControllerFaults, Fault, FaultDirective, Misbehaviour, Swap};
 use maglev_shared::messages::Command;
 use maglev_shared::scenario::CommandTiming;
 
@@ -117,10 +117,62 @@ pub struct Arrivals {
     /// The newest sample whose command has acted: an older one never does.
     newest: Option<u64>,
     drive: Drive,
+    /// The sequence numbers received lately: a duplicate never acts.
+    window: SeqWindow,
     /// Replies that arrived after their period and acted / were dropped as superseded (or, for
     /// `period-start`, as late).
     pub late_applied: u64,
     pub late_discarded: u64,
+    /// Commands whose sequence number had been received already (a repetition, an insertion):
+    /// discarded as they arrive.
+    pub duplicates: u64,
+    /// Commands that arrived after one with a later sequence number (they act only if nothing
+    /// newer has).
+    pub out_of_order: u64,
+}
+
+/// Whether a command's sequence number is new.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Seen {
+    New,
+    /// New, but after a later one.
+    OutOfOrder,
+    /// Received before.
+    Duplicate,
+}
+
+/// The sequence numbers received: the newest and a bit for each of the 64 before it (a replay
+/// window, as IPsec's). One further behind is taken as new, out of order: it cannot act over a
+/// newer command anyway.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SeqWindow {
+    newest: Option<u64>,
+    bits: u64,
+}
+
+impl SeqWindow {
+    pub fn receive(&mut self, seq: u64) -> Seen {
+        let Some(newest) = self.newest else {
+            self.newest = Some(seq);
+            self.bits = 1;
+            return Seen::New;
+        };
+        if seq > newest {
+            let shift = seq - newest;
+            self.bits = if shift >= 64 { 0 } else { self.bits << shift } | 1;
+            self.newest = Some(seq);
+            return Seen::New;
+        }
+        let behind = newest - seq;
+        if behind >= 64 {
+            return Seen::OutOfOrder;
+        }
+        if self.bits & (1 << behind) != 0 {
+            return Seen::Duplicate;
+        }
+        self.bits |= 1 << behind;
+        Seen::OutOfOrder
+    }
 }
 
 impl Arrivals {
@@ -132,8 +184,11 @@ impl Arrivals {
             in_force: *initial,
             newest: None,
             drive: Drive::held(initial),
+            window: SeqWindow::default(),
             late_applied: 0,
             late_discarded: 0,
+            duplicates: 0,
+            out_of_order: 0,
         }
     }
 
@@ -141,8 +196,23 @@ impl Arrivals {
         self.timing
     }
 
-    /// A command (for sample `cmd.answers_seq`) arrived at `arrived`.
-    pub fn arrive(&mut self, arrived: Due, cmd: &Command) {
+    /// A command (for sample `cmd.answers_seq`) arrived at `arrived`; one whose sequence number
+    /// was received before is discarded.
+    pub fn arrive(&mut self, arrived: Due, cmd: &Command) -> Seen {
+        let seen = self.window.receive(cmd.answers_seq);
+        match seen {
+            Seen::Duplicate => {
+                self.duplicates += 1;
+                return seen;
+            }
+            Seen::OutOfOrder => self.out_of_order += 1,
+            Seen::New => {}
+        }
+        self.queue(arrived, cmd);
+        seen
+    }
+
+    fn queue(&mut self, arrived: Due, cmd: &Command) {
         let own = cmd.answers_seq;
         let late = arrived.period > own;
         let due = match self.timing {
@@ -209,17 +279,125 @@ impl Arrivals {
     }
 }
 
-/// What became of a sample's reply in the emulation.
+/// What became of a sample's reply: in the emulation, or on the plant's side of the link.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Fate {
     /// The controller is stalled: it does not read this sample.
     Stalled,
+    /// The controller is still busy with an earlier sample (an overrun): it does not read this
+    /// one.
+    Busy,
     /// Computed, never sent.
     Dropped,
     /// Sent with values the plant rejects.
     Corrupt,
-    /// Arrives at this instant.
-    Arrives(Due),
+    /// Held back, to arrive after the next reply (a swapped pair's first).
+    Held,
+    /// Arrives at this instant, with what comes with it.
+    Arrives(Due, Extra),
+}
+
+/// What arrives with, or instead of, a reply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Extra {
+    None,
+    /// Instead of it, the last reply delivered, again.
+    Repeated,
+    /// After it, the reply held back.
+    Swapped,
+    /// After it, a stale command: the sequence before, the voltages negated.
+    Inserted,
+}
+
+/// What the plant's receiver made of a sample's own reply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Delivered {
+    /// It arrived (as new, or after a later one).
+    Reply(Seen),
+    /// It did not: a duplicate of an earlier command came in its place.
+    Duplicate,
+    /// Nothing arrived in its place.
+    Nothing,
+}
+
+/// The reply faults as a link would commit them — replies held back, swapped, repeated, stale
+/// ones inserted, samples missed by a controller still busy — one state for the emulation in
+/// simulated time and for the plant's side of the link in real time, so that both do the same.
+#[derive(Debug, Clone, Default)]
+pub struct ReplyPath {
+    /// The controller is busy until this instant (periods since the start).
+    busy_until: f64,
+    held: Option<Command>,
+    last_delivered: Option<Command>,
+}
+
+impl ReplyPath {
+    /// The fate of sample `seq`'s reply under `m`, the reply arriving `base` periods after its
+    /// sample when nothing interferes (the emulated delay; in real time its measured arrival),
+    /// `period_s` long periods.
+    pub fn fate(&mut self, seq: u64, m: &Misbehaviour, base: f64, period_s: f64) -> Fate {
+        let now = seq as f64;
+        // A controller busy past the next sample's publication skips this one.
+        if self.busy_until >= now + 1.0 {
+            return Fate::Busy;
+        }
+        let read = self.busy_until.max(now) - now;
+        let overrun = m.overrun_ns as f64 * 1e-9 / period_s;
+        if overrun > 0.0 {
+            self.busy_until = now + read + overrun;
+        }
+        if m.drop {
+            return Fate::Dropped;
+        }
+        if m.corrupt {
+            return Fate::Corrupt;
+        }
+        if m.swap == Swap::First {
+            return Fate::Held;
+        }
+        let delay = m.delay_ns as f64 * 1e-9 / period_s;
+        let extra = if m.repeat {
+            Extra::Repeated
+        } else if m.swap == Swap::Second || self.held.is_some() {
+            Extra::Swapped
+        } else if m.insert {
+            Extra::Inserted
+        } else {
+            Extra::None
+        };
+        Fate::Arrives(Due::after(seq, read + base + delay + overrun), extra)
+    }
+
+    /// Delivers sample `seq`'s reply `cmd` as `fate` says into `arrivals`.
+    pub fn deliver(&mut self, fate: Fate, cmd: &Command, arrivals: &mut Arrivals) -> Delivered {
+        match fate {
+            Fate::Held => {
+                self.held = Some(*cmd);
+                Delivered::Nothing
+            }
+            Fate::Arrives(due, Extra::Repeated) => match self.last_delivered {
+                Some(last) => match arrivals.arrive(due, &last) {
+                    Seen::Duplicate => Delivered::Duplicate,
+                    // Repeating one that never arrived: it is new to the plant.
+                    seen => Delivered::Reply(seen),
+                },
+                None => Delivered::Nothing,
+            },
+            Fate::Arrives(due, extra) => {
+                let seen = arrivals.arrive(due, cmd);
+                self.last_delivered = Some(*cmd);
+                if let (Extra::Swapped, Some(held)) = (extra, self.held.take()) {
+                    arrivals.arrive(due, &held);
+                    self.last_delivered = Some(held);
+                }
+                if extra == Extra::Inserted {
+                    arrivals.arrive(due, &cmd.stale());
+                }
+                Delivered::Reply(seen)
+            }
+            Fate::Stalled | Fate::Busy | Fate::Dropped | Fate::Corrupt => Delivered::Nothing,
+        }
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -239,6 +417,7 @@ pub struct Emulation {
     faults: ControllerFaults,
     /// The current stall ends before this sample.
     stalled_until: u64,
+    replies: ReplyPath,
 }
 
 impl Emulation {
@@ -265,6 +444,7 @@ impl Emulation {
             period_s,
             faults: ControllerFaults::new(&directives),
             stalled_until: 0,
+            replies: ReplyPath::default(),
         })
     }
 
@@ -280,14 +460,13 @@ impl Emulation {
             self.stalled_until = seq + (periods - 1e-9).ceil().max(1.0) as u64;
             return Fate::Stalled;
         }
-        if m.drop {
-            Fate::Dropped
-        } else if m.corrupt {
-            Fate::Corrupt
-        } else {
-            let delay = self.delay_s + m.delay_ns as f64 * 1e-9;
-            Fate::Arrives(Due::after(seq, delay / self.period_s))
-        }
+        self.replies
+            .fate(seq, &m, self.delay_s / self.period_s, self.period_s)
+    }
+
+    /// Delivers sample `seq`'s reply `cmd` as its fate says into `arrivals`.
+    pub fn deliver(&mut self, fate: Fate, cmd: &Command, arrivals: &mut Arrivals) -> Delivered {
+        self.replies.deliver(fate, cmd, arrivals)
     }
 }
 
@@ -360,13 +539,72 @@ mod tests {
             .map(|f| f.parse().unwrap())
             .collect();
         let mut e = Emulation::new(1.5e-3, 1e-3, &faults, 1, false).unwrap();
-        assert_eq!(e.fate(0), Fate::Arrives(Due::after(1, 0.5)));
+        assert_eq!(e.fate(0), Fate::Arrives(Due::after(1, 0.5), Extra::None));
         assert_eq!(e.fate(10), Fate::Dropped);
         assert_eq!(e.fate(20), Fate::Stalled);
         assert_eq!(e.fate(22), Fate::Stalled);
-        assert!(matches!(e.fate(23), Fate::Arrives(_)));
+        assert!(matches!(e.fate(23), Fate::Arrives(..)));
         let kill = ["kill@1".parse().unwrap()];
         let err = Emulation::new(0.0, 1e-3, &kill, 1, false).unwrap_err();
         assert!(err.to_string().contains("real controller process"), "{err}");
+    }
+
+    #[test]
+    fn the_window_knows_duplicates_and_late_comers() {
+        let mut w = SeqWindow::default();
+        assert_eq!(w.receive(5), Seen::New);
+        assert_eq!(w.receive(7), Seen::New);
+        assert_eq!(w.receive(6), Seen::OutOfOrder);
+        assert_eq!(w.receive(6), Seen::Duplicate);
+        assert_eq!(w.receive(7), Seen::Duplicate);
+        assert_eq!(w.receive(5), Seen::Duplicate);
+        assert_eq!(w.receive(200), Seen::New);
+        assert_eq!(w.receive(7), Seen::OutOfOrder, "too far behind to know");
+    }
+
+    #[test]
+    fn the_reply_path_repeats_swaps_inserts_and_skips_while_busy() {
+        let m = |f: &dyn Fn(&mut Misbehaviour)| {
+            let mut m = Misbehaviour::default();
+            f(&mut m);
+            m
+        };
+        let mut a = Arrivals::new(CommandTiming::Arrival, &cmd(0, -1.0));
+        let mut p = ReplyPath::default();
+        let go = |p: &mut ReplyPath, a: &mut Arrivals, seq: u64, mb: Misbehaviour| {
+            let fate = p.fate(seq, &mb, 0.25, 1e-3);
+            (fate, p.deliver(fate, &cmd(seq, seq as f64), a))
+        };
+        let plain = Misbehaviour::default();
+        assert_eq!(go(&mut p, &mut a, 0, plain).1, Delivered::Reply(Seen::New));
+        assert_eq!(volts(a.drive(0)), vec![(0.0, 0.25, -1.0), (0.25, 1.0, 0.0)]);
+        // A repetition delivers sample 0's reply again: a duplicate, and nothing new acts.
+        let (_, d) = go(&mut p, &mut a, 1, m(&|m| m.repeat = true));
+        assert_eq!((d, a.duplicates), (Delivered::Duplicate, 1));
+        assert_eq!(volts(a.drive(1)), vec![(0.0, 1.0, 0.0)]);
+        // A swapped pair: 2 held, then 3 and 2 after it; 2 never acts over 3.
+        let (f, _) = go(&mut p, &mut a, 2, m(&|m| m.swap = Swap::First));
+        assert_eq!(f, Fate::Held);
+        assert_eq!(volts(a.drive(2)), vec![(0.0, 1.0, 0.0)]);
+        go(&mut p, &mut a, 3, m(&|m| m.swap = Swap::Second));
+        assert_eq!(a.out_of_order, 1);
+        assert_eq!(volts(a.drive(3)), vec![(0.0, 0.25, 0.0), (0.25, 1.0, 3.0)]);
+        // An insertion: sample 4's reply, then a stale negated command that never acts.
+        go(&mut p, &mut a, 4, m(&|m| m.insert = true));
+        assert_eq!(volts(a.drive(4)), vec![(0.0, 0.25, 3.0), (0.25, 1.0, 4.0)]);
+        assert_eq!(a.duplicates, 2, "the stale one carries 3, received before");
+        // An overrun of 1.5 periods: 5 answered 1.5 periods later than it would be; the
+        // controller is busy until 6.5, so it reads 6 half a period late.
+        let (f, _) = go(&mut p, &mut a, 5, m(&|m| m.overrun_ns = 1_500_000));
+        assert_eq!(f, Fate::Arrives(Due::after(5, 1.75), Extra::None));
+        let (f, _) = go(&mut p, &mut a, 6, plain);
+        assert_eq!(f, Fate::Arrives(Due::after(6, 0.75), Extra::None));
+        // An overrun of 2.5 periods from 8: busy until 10.5, so 9 is skipped and 10 read late.
+        go(&mut p, &mut a, 8, m(&|m| m.overrun_ns = 2_500_000));
+        assert_eq!(go(&mut p, &mut a, 9, plain).0, Fate::Busy);
+        assert_eq!(
+            go(&mut p, &mut a, 10, plain).0,
+            Fate::Arrives(Due::after(10, 0.75), Extra::None)
+        );
     }
 }

@@ -10,7 +10,15 @@
 //!   delay uniform in [X, Y];
 //! - `jitter@T1-T2:J` — every reply in [T1, T2) late by a seeded random delay uniform in [0, J];
 //! - `drop@T1-T2:P` — each reply in [T1, T2) dropped with probability P (seeded);
-//! - `corrupt@T1-T2` — replies in [T1, T2) carry NaN or out-of-range voltages.
+//! - `corrupt@T1-T2` — replies in [T1, T2) carry NaN or out-of-range voltages;
+//! - `repeat@T1-T2` — in place of each new reply, the last one delivered arrives again (its
+//!   sequence number too): a stuck sender, the repetition of ISO 26262-6 Annex D;
+//! - `reorder@T1-T2` — consecutive replies swapped in pairs: the second of each pair arrives
+//!   first (wrong sequence);
+//! - `insert@T1-T2:RATE` — extra commands with a stale sequence number (that of the sample
+//!   before) and the voltages negated, RATE per second (at most one a period; seeded);
+//! - `overrun@T1-T2:D` — the controller's compute stretched by D: it reads no sample while busy,
+//!   so samples published meanwhile go unanswered.
 //!
 //! A delay is a transport delay: the reply is computed at once and delivered late, while the
 //! controller goes on answering the next samples (so replies may overtake each other under
@@ -55,11 +63,29 @@ pub enum Fault {
         from_s: f64,
         to_s: f64,
     },
+    Repeat {
+        from_s: f64,
+        to_s: f64,
+    },
+    Reorder {
+        from_s: f64,
+        to_s: f64,
+    },
+    Insert {
+        from_s: f64,
+        to_s: f64,
+        rate_hz: f64,
+    },
+    Overrun {
+        from_s: f64,
+        to_s: f64,
+        extra_ns: u64,
+    },
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum FaultParseError {
-    #[error("fault {}: {reason}. Expected kill@T, restart@T, stall@T:D, delay@T1-T2:X[-Y], jitter@T1-T2:J, drop@T1-T2:P or corrupt@T1-T2 (T in s of simulated time, D/X/Y with a unit: 1500us, 2ms, 0.5s)", crate::units::quote(spec))]
+    #[error("fault {}: {reason}. Expected kill@T, restart@T, stall@T:D, delay@T1-T2:X[-Y], jitter@T1-T2:J, drop@T1-T2:P, corrupt@T1-T2, repeat@T1-T2, reorder@T1-T2, insert@T1-T2:RATE or overrun@T1-T2:D (T in s of simulated time, D/X/Y with a unit: 1500us, 2ms, 0.5s)", crate::units::quote(spec))]
     Invalid { spec: String, reason: String },
 }
 
@@ -223,6 +249,48 @@ impl FromStr for Fault {
                 let (from_s, to_s) = window(spec, rest)?;
                 Ok(Self::Corrupt { from_s, to_s })
             }
+            "repeat" => {
+                let (from_s, to_s) = window(spec, rest)?;
+                Ok(Self::Repeat { from_s, to_s })
+            }
+            "reorder" => {
+                let (from_s, to_s) = window(spec, rest)?;
+                Ok(Self::Reorder { from_s, to_s })
+            }
+            "insert" => {
+                let (w, r) = rest.split_once(':').ok_or_else(|| {
+                    err(spec, "insert needs a rate (per second): insert@T1-T2:RATE")
+                })?;
+                let (from_s, to_s) = window(spec, w)?;
+                let rate_hz = match r.trim().parse::<f64>() {
+                    Ok(v) if v.is_finite() && v > 0.0 && v <= 1e6 => v,
+                    _ => {
+                        return Err(err(
+                            spec,
+                            format!(
+                                "rate {} is not a number of commands per second in (0, 1e6]",
+                                quote(r)
+                            ),
+                        ))
+                    }
+                };
+                Ok(Self::Insert {
+                    from_s,
+                    to_s,
+                    rate_hz,
+                })
+            }
+            "overrun" => {
+                let (w, d) = rest
+                    .split_once(':')
+                    .ok_or_else(|| err(spec, "overrun needs a duration: overrun@T1-T2:D"))?;
+                let (from_s, to_s) = window(spec, w)?;
+                Ok(Self::Overrun {
+                    from_s,
+                    to_s,
+                    extra_ns: dur(d)?,
+                })
+            }
             other => Err(err(spec, format!("unknown fault kind {}", quote(other)))),
         }
     }
@@ -258,6 +326,18 @@ impl fmt::Display for Fault {
                 probability,
             } => write!(f, "drop@{from_s}-{to_s}:{probability}"),
             Self::Corrupt { from_s, to_s } => write!(f, "corrupt@{from_s}-{to_s}"),
+            Self::Repeat { from_s, to_s } => write!(f, "repeat@{from_s}-{to_s}"),
+            Self::Reorder { from_s, to_s } => write!(f, "reorder@{from_s}-{to_s}"),
+            Self::Insert {
+                from_s,
+                to_s,
+                rate_hz,
+            } => write!(f, "insert@{from_s}-{to_s}:{rate_hz}"),
+            Self::Overrun {
+                from_s,
+                to_s,
+                extra_ns,
+            } => write!(f, "overrun@{from_s}-{to_s}:{}", d(*extra_ns)),
         }
     }
 }
@@ -270,7 +350,26 @@ impl Fault {
             Self::Delay { from_s, .. }
             | Self::Jitter { from_s, .. }
             | Self::Drop { from_s, .. }
-            | Self::Corrupt { from_s, .. } => *from_s,
+            | Self::Corrupt { from_s, .. }
+            | Self::Repeat { from_s, .. }
+            | Self::Reorder { from_s, .. }
+            | Self::Insert { from_s, .. }
+            | Self::Overrun { from_s, .. } => *from_s,
+        }
+    }
+
+    /// When a windowed fault ends (s of simulated time; None for kill, restart, stall).
+    pub fn end_s(&self) -> Option<f64> {
+        match self {
+            Self::Kill { .. } | Self::Restart { .. } | Self::Stall { .. } => None,
+            Self::Delay { to_s, .. }
+            | Self::Jitter { to_s, .. }
+            | Self::Drop { to_s, .. }
+            | Self::Corrupt { to_s, .. }
+            | Self::Repeat { to_s, .. }
+            | Self::Reorder { to_s, .. }
+            | Self::Insert { to_s, .. }
+            | Self::Overrun { to_s, .. } => Some(*to_s),
         }
     }
 
@@ -284,6 +383,10 @@ impl Fault {
             Self::Jitter { .. } => "jitter",
             Self::Drop { .. } => "drop",
             Self::Corrupt { .. } => "corrupt",
+            Self::Repeat { .. } => "repeat",
+            Self::Reorder { .. } => "reorder",
+            Self::Insert { .. } => "insert",
+            Self::Overrun { .. } => "overrun",
         }
     }
 
@@ -334,6 +437,33 @@ impl Fault {
                 d.kind = DIRECTIVE_CORRUPT;
                 (d.from_seq, d.until_seq) = (seq(from_s), seq(to_s));
             }
+            Self::Repeat { from_s, to_s } => {
+                d.kind = DIRECTIVE_REPEAT;
+                (d.from_seq, d.until_seq) = (seq(from_s), seq(to_s));
+            }
+            Self::Reorder { from_s, to_s } => {
+                d.kind = DIRECTIVE_REORDER;
+                (d.from_seq, d.until_seq) = (seq(from_s), seq(to_s));
+            }
+            Self::Insert {
+                from_s,
+                to_s,
+                rate_hz,
+            } => {
+                d.kind = DIRECTIVE_INSERT;
+                (d.from_seq, d.until_seq) = (seq(from_s), seq(to_s));
+                // At most one a period.
+                d.probability = (rate_hz * period_s).min(1.0);
+            }
+            Self::Overrun {
+                from_s,
+                to_s,
+                extra_ns,
+            } => {
+                d.kind = DIRECTIVE_OVERRUN;
+                (d.from_seq, d.until_seq) = (seq(from_s), seq(to_s));
+                (d.delay_min_ns, d.delay_max_ns) = (extra_ns, extra_ns);
+            }
             Self::Kill { .. } | Self::Restart { .. } => return None,
         }
         Some(d)
@@ -344,6 +474,10 @@ pub const DIRECTIVE_STALL: u32 = 1;
 pub const DIRECTIVE_DELAY: u32 = 2;
 pub const DIRECTIVE_DROP: u32 = 3;
 pub const DIRECTIVE_CORRUPT: u32 = 4;
+pub const DIRECTIVE_REPEAT: u32 = 5;
+pub const DIRECTIVE_REORDER: u32 = 6;
+pub const DIRECTIVE_INSERT: u32 = 7;
+pub const DIRECTIVE_OVERRUN: u32 = 8;
 
 /// Plant → controller on the `control` channel: misbehave for samples `from_seq..until_seq`.
 /// Sent for the whole schedule right after the setup (and again to a restarted controller), so
@@ -359,10 +493,11 @@ pub struct FaultDirective {
     pub until_seq: u64,
     /// Stall: how long to stop answering (wall clock, ns).
     pub stall_ns: u64,
-    /// Delay: each reply late by a uniform draw from [min, max] (ns).
+    /// Delay: each reply late by a uniform draw from [min, max] (ns); overrun: the compute
+    /// stretched by min (= max).
     pub delay_min_ns: u64,
     pub delay_max_ns: u64,
-    /// Drop: probability of dropping each reply.
+    /// Drop: probability of dropping each reply; insert: of inserting a stale command after it.
     pub probability: f64,
     /// Seed of the controller's draws for this directive.
     pub seed: u64,
@@ -394,8 +529,27 @@ pub struct Misbehaviour {
     pub drop: bool,
     /// Send NaN (even samples) or 1e6 V (odd samples) instead of the voltages.
     pub corrupt: bool,
+    /// In place of this reply, the last one delivered again.
+    pub repeat: bool,
+    /// Its place in a swapped pair.
+    pub swap: Swap,
+    /// A stale command (the sequence before, the voltages negated) right after this reply.
+    pub insert: bool,
+    /// The compute stretched by this much (ns): no sample is read meanwhile.
+    pub overrun_ns: u64,
     /// Which directives acted on this sample: bit `id` (ids are the faults' indices, < 64).
     pub acted_by: u64,
+}
+
+/// A reply's place in a pair that `reorder` swaps.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Swap {
+    #[default]
+    None,
+    /// Held back until the next reply has gone.
+    First,
+    /// Sent before the one held back.
+    Second,
 }
 
 /// The faults a controller carries out, by sample number.
@@ -450,6 +604,29 @@ impl ControllerFaults {
                 DIRECTIVE_CORRUPT => {
                     m.corrupt = true;
                     true
+                }
+                DIRECTIVE_REPEAT => {
+                    m.repeat = true;
+                    true
+                }
+                DIRECTIVE_REORDER => {
+                    // Pairs from the window's start; a last reply without a partner stays.
+                    let second = (seq - d.from_seq) % 2 == 1;
+                    m.swap = match second {
+                        true => Swap::Second,
+                        false if seq + 1 < d.until_seq => Swap::First,
+                        false => Swap::None,
+                    };
+                    m.swap != Swap::None
+                }
+                DIRECTIVE_INSERT => {
+                    let inserted = seq > 0 && d.draw(seq) < d.probability;
+                    m.insert |= inserted;
+                    inserted
+                }
+                DIRECTIVE_OVERRUN => {
+                    m.overrun_ns += d.delay_min_ns;
+                    d.delay_min_ns > 0
                 }
                 _ => false,
             };
@@ -519,7 +696,39 @@ mod tests {
                 },
             ),
         ];
-        let cases = cases.into_iter().chain([(
+        let cases = cases.into_iter().chain([
+            (
+                "repeat@1-1.1",
+                Fault::Repeat {
+                    from_s: 1.0,
+                    to_s: 1.1,
+                },
+            ),
+            (
+                "reorder@2-3",
+                Fault::Reorder {
+                    from_s: 2.0,
+                    to_s: 3.0,
+                },
+            ),
+            (
+                "insert@0-1:250",
+                Fault::Insert {
+                    from_s: 0.0,
+                    to_s: 1.0,
+                    rate_hz: 250.0,
+                },
+            ),
+            (
+                "overrun@1-2:1500us",
+                Fault::Overrun {
+                    from_s: 1.0,
+                    to_s: 2.0,
+                    extra_ns: 1_500_000,
+                },
+            ),
+        ]);
+        let cases = cases.chain([(
             "delay@1e-3-0.5:1e-3s",
             Fault::Delay {
                 from_s: 1e-3,
@@ -556,6 +765,12 @@ mod tests {
             ("delay@1e-3-0.5", "delay needs a delay"),
             ("delay@0.5-1e-3:1ms", "empty"),
             ("stall@1:", "a duration is missing"),
+            ("repeat@2-1", "empty"),
+            ("insert@0-1", "insert needs a rate"),
+            ("insert@0-1:0", "not a number of commands per second"),
+            ("insert@0-1:nan", "not a number of commands per second"),
+            ("overrun@0-1:5", "needs a unit"),
+            ("overrun@0-1", "overrun needs a duration"),
         ] {
             let e = text.parse::<Fault>().unwrap_err().to_string();
             assert!(e.contains(needle), "{text}: {e}");
@@ -594,5 +809,23 @@ mod tests {
         let mean = delays.iter().sum::<u64>() as f64 / 1000.0;
         assert!((mean / 150_000.0 - 1.0).abs() < 0.1, "mean {mean}");
         assert_eq!(f.for_sample(1000).delay_ns, 0, "outside its window");
+    }
+
+    #[test]
+    fn reorder_swaps_pairs_insert_draws_its_rate_and_overrun_stretches() {
+        let fault = |s: &str, id| s.parse::<Fault>().unwrap().directive(id, 1e-3, 7).unwrap();
+        // A window of five samples, 10..15: pairs (10, 11), (12, 13), and 14 alone.
+        let mut f = ControllerFaults::new(&[fault("reorder@0.010-0.015", 0)]);
+        let swaps: Vec<Swap> = (9..16).map(|s| f.for_sample(s).swap).collect();
+        use Swap::*;
+        assert_eq!(swaps, [None, First, Second, First, Second, None, None]);
+        let mut f = ControllerFaults::new(&[fault("insert@0-1:250", 1)]);
+        let n = (0..1000).filter(|&s| f.for_sample(s).insert).count();
+        assert!((200..300).contains(&n), "{n} insertions at 250/s over 1 s");
+        let mut f =
+            ControllerFaults::new(&[fault("overrun@0-0.5:2ms", 2), fault("repeat@0.6-0.7", 3)]);
+        assert_eq!(f.for_sample(3).overrun_ns, 2_000_000);
+        assert_eq!(f.for_sample(600).overrun_ns, 0);
+        assert!(f.for_sample(600).repeat && !f.for_sample(700).repeat);
     }
 }

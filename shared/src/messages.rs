@@ -116,6 +116,21 @@ impl Default for Command {
     }
 }
 
+impl Command {
+    /// A stale copy, as the `insert` fault sends it: the sequence number before this one's and
+    /// everything it commands negated, so that one obeyed would show in the car's motion.
+    pub fn stale(&self) -> Self {
+        let mut c = *self;
+        c.answers_seq = self.answers_seq.saturating_sub(1);
+        for v in c.voltage_v.iter_mut() {
+            *v = -*v;
+        }
+        c.lateral_force_n = -c.lateral_force_n;
+        c.yaw_moment_nm = -c.yaw_moment_nm;
+        c
+    }
+}
+
 /// `ControllerSetup::levitation_law`: the paper's PI on γ = i/h_z (Eq. 31).
 pub const LAW_PAPER_PI: u32 = 0;
 /// `ControllerSetup::levitation_law`: EMS state feedback on gap, gap rate and flux, with integral

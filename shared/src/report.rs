@@ -147,6 +147,14 @@ pub struct LoopReport {
     pub late_discarded: u64,
     /// Commands rejected as invalid (non-finite or out-of-range values, wrong sequence number).
     pub rejected_commands: u64,
+    /// Commands whose sequence number the plant had received already (a repetition, an
+    /// insertion): discarded, never applied.
+    #[serde(default)]
+    pub duplicate_commands: u64,
+    /// Commands that arrived after one with a later sequence number (reordered, or overtaken
+    /// under jitter): they act only if no newer command has.
+    #[serde(default)]
+    pub out_of_order_commands: u64,
     /// Commands from any node but the admitted controller's: never applied, and never counted
     /// against the controller (a rogue or careless process on the same run).
     #[serde(default)]
@@ -219,6 +227,10 @@ pub enum Detected {
     /// A restarted controller exited before it could attach (its stderr says why: e.g. every
     /// port of a channel held by other processes).
     RestartFailed,
+    /// Commands with a sequence number already received (repeated, inserted): discarded.
+    DuplicateCommands,
+    /// Replies that arrived after a later one (a wrong sequence).
+    OutOfOrderReplies,
 }
 
 impl Detected {
@@ -234,6 +246,8 @@ impl Detected {
             Self::RejectedCommands => "rejected_commands",
             Self::ControllerRestart => "controller_restart",
             Self::RestartFailed => "restart_failed",
+            Self::DuplicateCommands => "duplicate_commands",
+            Self::OutOfOrderReplies => "out_of_order_replies",
         }
     }
 }

@@ -266,3 +266,82 @@ fn faults_can_come_from_the_scenario_file() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("unknown fault kind"), "{}", stderr(&o));
 }
+
+/// The communication faults of ISO 26262-6 Annex D the rig adds (repetition, wrong sequence,
+/// insertion, an execution-time overrun), carried out by the plant and by the built-in
+/// controller: each detected as what it is, each in its timeline, the car (the EMS on hold)
+/// flying through them.
+#[test]
+fn repetition_reordering_insertion_and_overrun_are_detected_on_either_side() {
+    let _serial = serial();
+    let faults = [
+        "repeat@0.5-0.52",
+        "reorder@0.8-0.9",
+        "insert@1.1-1.3:300",
+        "overrun@1.5-1.6:1500us",
+    ];
+    for side in ["plant", "controller"] {
+        let (r, _) = run_faults(
+            &format!("sequence-faults-{side}"),
+            &faults,
+            &["--model", "ems", "--on-loss", "hold", "--fault-side", side],
+            &[0],
+        );
+        let l = &r["loop"];
+        // 20 repeated replies, ~60 inserted ones: each a duplicate, never applied.
+        let dups = l["duplicate_commands"].as_u64().unwrap();
+        assert!((60..=110).contains(&dups), "{side}: {l}");
+        // 50 pairs swapped: the first of each arrives after the second.
+        assert_eq!(l["out_of_order_commands"], 50, "{side}: {l}");
+        let kinds: Vec<(&str, &str)> = faults
+            .iter()
+            .map(|f| {
+                let e = fault_record(&r, f);
+                assert_eq!(e["acted"], true, "{side} {f}: {e}");
+                assert_eq!(e["side"], side, "{side} {f}: {e}");
+                (*f, e["kind"].as_str().unwrap())
+            })
+            .collect();
+        assert_eq!(
+            kinds.iter().map(|k| k.1).collect::<Vec<_>>(),
+            [
+                "duplicate_commands",
+                "out_of_order_replies",
+                "duplicate_commands",
+                "deadline_misses"
+            ],
+            "{side}: {kinds:?}"
+        );
+    }
+}
+
+/// An inserted command is never obeyed: the car's whole time history with insertions is the
+/// one without, bit for bit (in simulated time, where a run is repeatable).
+#[test]
+fn inserted_commands_change_nothing_in_the_cars_motion() {
+    let dir = scratch("insert-nothing");
+    let args = [
+        "--model",
+        "ems",
+        "--spans",
+        "3",
+        "--duration",
+        "1",
+        "--quiet",
+    ];
+    for (name, extra) in [
+        ("with", &["--fault", "insert@0-1:1000"][..]),
+        ("without", &[][..]),
+    ] {
+        let mut cmd = plant();
+        cmd.arg("simulate")
+            .args(args)
+            .args(extra)
+            .arg("--out")
+            .arg(dir.join(name));
+        let o = run_with_watchdog(cmd, LIMIT);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let ts = |n: &str| std::fs::read(dir.join(n).join("timeseries.csv")).unwrap();
+    assert!(ts("with") == ts("without"), "an inserted command acted");
+}

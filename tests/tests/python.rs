@@ -62,13 +62,60 @@ fn figures(v: &serde_json::Value, path: String, out: &mut Vec<(String, f64)>) {
     }
 }
 
+/// The Python controller in lockstep and `simulate` with the same flags: every summary figure
+/// the same (within 1e-9 relative; it is bit for bit), the time history byte for byte.
+fn lockstep_matches_simulate(tag: &str, args: &[&str]) -> serde_json::Value {
+    let dir = scratch(&format!("python-{tag}"));
+    let bin = controller_bin(&dir);
+    let mut cmd = plant();
+    cmd.arg("run")
+        .args(args)
+        .args(["--quiet", "--pace", "lockstep", "--controller-bin"])
+        .arg(&bin)
+        .arg("--out")
+        .arg(dir.join("lockstep"));
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(o.status.success(), "{tag}: {}", stderr(&o));
+    let mut cmd = plant();
+    cmd.arg("simulate")
+        .args(args)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(dir.join("sim"));
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    figures(
+        &read_json(&dir.join("lockstep/summary.json")),
+        String::new(),
+        &mut a,
+    );
+    figures(
+        &read_json(&dir.join("sim/summary.json")),
+        String::new(),
+        &mut b,
+    );
+    assert_eq!(a.len(), b.len());
+    assert!(a.len() > 20, "{a:?}");
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        let rel = (x - y).abs() / y.abs().max(1e-300);
+        assert!(x == y || rel <= 1e-9, "{tag} {name}: {x} vs {y}");
+    }
+    let ts = |d: &str| std::fs::read(dir.join(d).join("timeseries.csv")).unwrap();
+    assert!(
+        ts("lockstep") == ts("sim"),
+        "{tag}: the time histories differ"
+    );
+    let r = read_json(&dir.join("lockstep/report.json"));
+    assert_eq!(r["loop"]["rejected_commands"], 0);
+    r
+}
+
 #[test]
 fn the_python_controller_reproduces_simulate_in_lockstep_for_both_models() {
     let _serial = serial();
     // Both models, and the EMS on the module car (its integrals per module: `groups`).
     for (model, car) in [("paper", "rigid"), ("ems", "rigid"), ("ems", "modules")] {
-        let dir = scratch(&format!("python-{model}-{car}"));
-        let bin = controller_bin(&dir);
         let args = [
             "--model",
             model,
@@ -78,45 +125,37 @@ fn the_python_controller_reproduces_simulate_in_lockstep_for_both_models() {
             "3",
             "--duration",
             "1",
-            "--quiet",
         ];
-        let mut cmd = plant();
-        cmd.arg("run")
-            .args(args)
-            .args(["--pace", "lockstep", "--controller-bin"])
-            .arg(&bin)
-            .arg("--out")
-            .arg(dir.join("lockstep"));
-        let o = run_with_watchdog(cmd, LIMIT);
-        assert!(o.status.success(), "{model}: {}", stderr(&o));
-        let mut cmd = plant();
-        cmd.arg("simulate")
-            .args(args)
-            .arg("--out")
-            .arg(dir.join("sim"));
-        let o = run_with_watchdog(cmd, LIMIT);
-        assert!(o.status.success(), "{}", stderr(&o));
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        figures(
-            &read_json(&dir.join("lockstep/summary.json")),
-            String::new(),
-            &mut a,
-        );
-        figures(
-            &read_json(&dir.join("sim/summary.json")),
-            String::new(),
-            &mut b,
-        );
-        assert_eq!(a.len(), b.len());
-        assert!(a.len() > 20, "{a:?}");
-        for ((name, x), (_, y)) in a.iter().zip(&b) {
-            let rel = (x - y).abs() / y.abs().max(1e-300);
-            assert!(x == y || rel <= 1e-9, "{model} {name}: {x} vs {y}");
-        }
-        let r = read_json(&dir.join("lockstep/report.json"));
+        let r = lockstep_matches_simulate(&format!("{model}-{car}"), &args);
         assert_eq!(r["loop"]["cycles"], 1000);
-        assert_eq!(r["loop"]["rejected_commands"], 0);
     }
+}
+
+/// Repetition, wrong sequence, insertion and an overrun, with a controller that knows nothing
+/// of faults: the plant's emulation does them, the same as in `simulate`.
+#[test]
+fn the_python_controller_under_the_sequence_faults_reproduces_simulate_in_lockstep() {
+    let _serial = serial();
+    let args = [
+        "--model",
+        "ems",
+        "--spans",
+        "3",
+        "--duration",
+        "2",
+        "--fault",
+        "repeat@0.5-0.52",
+        "--fault",
+        "reorder@0.8-0.9",
+        "--fault",
+        "insert@1.1-1.3:300",
+        "--fault",
+        "overrun@1.5-1.6:2500us",
+    ];
+    let r = lockstep_matches_simulate("sequence-faults", &args);
+    let l = &r["loop"];
+    assert!(l["duplicate_commands"].as_u64().unwrap() > 20, "{l}");
+    assert_eq!(l["out_of_order_commands"], 50, "{l}");
 }
 
 #[test]

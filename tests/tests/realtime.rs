@@ -177,7 +177,24 @@ fn lockstep_equals_simulate_bit_for_bit() {
     let l = &r["loop"];
     assert!(l["late_applied"].as_u64().unwrap() > 1000, "{l}");
     assert!(l["deadline_misses"].as_u64().unwrap() >= 30 + 50, "{l}");
+    // Repetition, wrong sequence, insertion and an overrun: emulated the same in both.
+    let r = lockstep_and_simulate("sequence", &[&args[..], &SEQUENCE_FAULTS[..]].concat());
+    let l = &r["loop"];
+    assert!(l["duplicate_commands"].as_u64().unwrap() > 20, "{l}");
+    assert_eq!(l["out_of_order_commands"], 50, "{l}");
 }
+
+/// The faults of ISO 26262-6 Annex D the rig adds, as flags.
+pub const SEQUENCE_FAULTS: [&str; 8] = [
+    "--fault",
+    "repeat@0.5-0.52",
+    "--fault",
+    "reorder@0.8-0.9",
+    "--fault",
+    "insert@1.1-1.3:300",
+    "--fault",
+    "overrun@1.5-1.6:2500us",
+];
 
 #[test]
 fn a_controller_built_against_another_layout_is_refused() {

@@ -21,6 +21,10 @@ pub enum Event {
     Applied,
     /// A restarted controller's process exited before it attached (e.g. no port was free).
     RestartFailed,
+    /// A command with a sequence number received before arrived (discarded).
+    Duplicate,
+    /// A command arrived after one with a later sequence number.
+    OutOfOrder,
 }
 
 /// Point faults carried out by the plant's supervisor.
@@ -69,7 +73,14 @@ impl FaultSide {
 fn acts_on_replies(f: &Fault) -> bool {
     matches!(
         f,
-        Fault::Delay { .. } | Fault::Jitter { .. } | Fault::Drop { .. } | Fault::Corrupt { .. }
+        Fault::Delay { .. }
+            | Fault::Jitter { .. }
+            | Fault::Drop { .. }
+            | Fault::Corrupt { .. }
+            | Fault::Repeat { .. }
+            | Fault::Reorder { .. }
+            | Fault::Insert { .. }
+            | Fault::Overrun { .. }
     )
 }
 
@@ -103,6 +114,13 @@ fn explains(fault: &Fault, event: Event) -> bool {
             )
             | (Fault::Corrupt { .. }, Event::Rejected)
             | (Fault::Restart { .. }, Event::Applied | Event::RestartFailed)
+            | (Fault::Repeat { .. }, Event::Duplicate | Event::Miss)
+            | (Fault::Insert { .. }, Event::Duplicate)
+            | (
+                Fault::Reorder { .. },
+                Event::OutOfOrder | Event::Miss | Event::LateReply
+            )
+            | (Fault::Overrun { .. }, Event::Miss | Event::LateReply)
     )
 }
 
@@ -117,7 +135,11 @@ impl FaultPlan {
                     Fault::Delay { to_s, .. }
                     | Fault::Jitter { to_s, .. }
                     | Fault::Drop { to_s, .. }
-                    | Fault::Corrupt { to_s, .. } => seq(to_s),
+                    | Fault::Corrupt { to_s, .. }
+                    | Fault::Repeat { to_s, .. }
+                    | Fault::Reorder { to_s, .. }
+                    | Fault::Insert { to_s, .. }
+                    | Fault::Overrun { to_s, .. } => seq(to_s),
                     Fault::Stall { at_s, duration_ns } => seq(at_s + duration_ns as f64 * 1e-9),
                     Fault::Kill { .. } | Fault::Restart { .. } => start_seq + 1,
                 };
@@ -163,6 +185,9 @@ impl FaultPlan {
                 let kind = match e.fault {
                     Fault::Drop { .. } => Detected::DroppedReplies,
                     Fault::Corrupt { .. } => Detected::RejectedCommands,
+                    Fault::Repeat { .. } | Fault::Insert { .. } => Detected::DuplicateCommands,
+                    Fault::Reorder { .. } => Detected::OutOfOrderReplies,
+                    Fault::Overrun { .. } => Detected::DeadlineMisses,
                     _ => Detected::LateReplies,
                 };
                 detect(e, kind, seq, t_s, now_ns);
@@ -329,6 +354,8 @@ impl FaultPlan {
             (Fault::Delay { .. }, Event::LateReply | Event::Miss) => Some(Detected::LateReplies),
             (Fault::Drop { .. }, Event::Miss) => Some(Detected::DroppedReplies),
             (_, Event::Rejected) => Some(Detected::RejectedCommands),
+            (_, Event::Duplicate) => Some(Detected::DuplicateCommands),
+            (_, Event::OutOfOrder) => Some(Detected::OutOfOrderReplies),
             (_, Event::Miss | Event::LateReply) => Some(Detected::DeadlineMisses),
             (_, Event::Applied) => None,
         };
@@ -345,7 +372,13 @@ impl FaultPlan {
                     && seq >= entry.end_seq.min(entry.detected_seq.unwrap_or(0) + 1)
                     && !(matches!(
                         entry.fault,
-                        Fault::Delay { .. } | Fault::Drop { .. } | Fault::Corrupt { .. }
+                        Fault::Delay { .. }
+                            | Fault::Drop { .. }
+                            | Fault::Corrupt { .. }
+                            | Fault::Repeat { .. }
+                            | Fault::Reorder { .. }
+                            | Fault::Insert { .. }
+                            | Fault::Overrun { .. }
                     ) && seq < entry.end_seq)
                 {
                     entry.recovered_seq = Some(seq);
@@ -364,10 +397,13 @@ impl FaultPlan {
                 // A stall or loss outranks the misses that led to it.
                 // (Delayed, dropped or corrupt replies keep their name: that controller is alive
                 // and talking, even when too many go wrong in a row.)
-                let upgrade =
-                    matches!(kind, Detected::ControllerLost | Detected::ControllerStalled)
+                let upgrade = matches!(kind, Detected::ControllerLost | Detected::ControllerStalled)
                         && entry.record.kind != Detected::ControllerLost
-                        && matches!(entry.fault, Fault::Stall { .. } | Fault::Kill { .. });
+                        && matches!(entry.fault, Fault::Stall { .. } | Fault::Kill { .. })
+                        // A wrong sequence or a duplicate is what the plant saw of a reorder or
+                        // a repetition, not the deadline miss it caused first.
+                        || matches!(kind, Detected::DuplicateCommands | Detected::OutOfOrderReplies)
+                            && entry.record.kind == Detected::DeadlineMisses;
                 if entry.detected_seq.is_none() {
                     detect(entry, kind, seq, t_s, now_ns);
                 } else if upgrade {

@@ -33,7 +33,7 @@ use maglev_plant::closed_loop::ClosedLoop;
 use maglev_plant::model::Model;
 use maglev_plant::observe::{CarReading, Observer};
 use maglev_plant::simulation::Simulation;
-use maglev_plant::timing::{Arrivals, Due, Emulation, Fate};
+use maglev_plant::timing::{Arrivals, Delivered, Due, Emulation, Extra, Fate, ReplyPath, Seen};
 use maglev_shared::clock::{monotonic_ns, Schedule, Waiting};
 use maglev_shared::contract::RunId;
 use maglev_shared::faults::FaultDirective;
@@ -236,6 +236,9 @@ struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
     /// In lockstep, the controller's timing emulated in simulated time (the command delay and
     /// the timing faults); `None` in real time, where they are real.
     emulation: Option<Emulation>,
+    /// In real time, what the plant's side of the link does to the replies (held back, swapped,
+    /// repeated, stale ones inserted, skipped while an overrunning controller is busy).
+    replies: ReplyPath,
     zero: Command,
     latency: LatencyRecorder<Status>,
     step_cost: hdrhistogram::Histogram<u64>,
@@ -427,6 +430,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             backup,
             arrivals: Arrivals::new(timing, &held),
             emulation,
+            replies: ReplyPath::default(),
             latency,
             magnets,
             supply_limit_v,
@@ -494,8 +498,8 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             Pace::Lockstep => 0,
         };
         let fate = self.emulation.as_mut().map(|e| e.fate(seq));
-        let reply = if fate == Some(Fate::Stalled) {
-            // An emulated stall: the controller does not read this sample at all.
+        let reply = if matches!(fate, Some(Fate::Stalled | Fate::Busy)) {
+            // An emulated stall or overrun: the controller does not read this sample at all.
             self.miss(true);
             Reply::Missed
         } else {
@@ -602,13 +606,24 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         let Reply::Answered(cmd, arrived) = reply else {
             return reply;
         };
-        // On the plant's side of the link, a reply that arrived is held back, dropped or
-        // altered as the schedule says, exactly as the emulation does in simulated time.
-        let fate = fate.or_else(|| self.plant_fate(arrived, seq, t_s));
+        // On the plant's side of the link, a reply that arrived is held back, dropped, altered,
+        // swapped or repeated as the schedule says, exactly as the emulation does in simulated
+        // time.
+        let fate = fate
+            .or_else(|| self.plant_fate(arrived, seq, t_s))
+            .unwrap_or(Fate::Arrives(arrived, Extra::None));
+        let before = (self.arrivals.duplicates, self.arrivals.out_of_order);
+        let delivered = match self.emulation.as_mut() {
+            Some(e) => e.deliver(fate, &cmd, &mut self.arrivals),
+            None => self.replies.deliver(fate, &cmd, &mut self.arrivals),
+        };
+        self.sequence_events(before, seq, t_s);
         match fate {
-            None => self.arrivals.arrive(arrived, &cmd),
-            Some(Fate::Arrives(due)) => {
-                self.arrivals.arrive(due, &cmd);
+            Fate::Arrives(_, _) if delivered == Delivered::Duplicate => {
+                self.miss(true);
+                return Reply::Missed;
+            }
+            Fate::Arrives(due, _) => {
                 // Held back by the plant past its deadline, in real time: as late as a reply
                 // that came that late (a slow controller, not a lost one).
                 let deadline = self.deadline_ns as f64 / self.cfg.period_ns as f64;
@@ -620,7 +635,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                     return Reply::LateOnly;
                 }
             }
-            Some(Fate::Corrupt) => {
+            Fate::Corrupt => {
                 self.lp.rejected_commands += 1;
                 self.trace.set(FLAG_REJECTED);
                 self.plan
@@ -628,7 +643,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 self.miss(true);
                 return Reply::Missed;
             }
-            Some(Fate::Dropped | Fate::Stalled) => {
+            Fate::Dropped | Fate::Stalled | Fate::Busy | Fate::Held => {
                 self.miss(true);
                 return Reply::Missed;
             }
@@ -636,22 +651,29 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         reply
     }
 
-    /// What the plant's side of the link does to this period's reply, if anything.
+    /// The plant's receiver saw duplicates or commands out of order since `before` (its
+    /// counts then): each is an event of the fault plan.
+    fn sequence_events(&mut self, before: (u64, u64), seq: u64, t_s: f64) {
+        let now = self.clock.now_ns();
+        for _ in before.0..self.arrivals.duplicates {
+            self.trace.set(FLAG_REJECTED);
+            self.plan.event(Event::Duplicate, seq, t_s, now);
+        }
+        for _ in before.1..self.arrivals.out_of_order {
+            self.plan.event(Event::OutOfOrder, seq, t_s, now);
+        }
+    }
+
+    /// What the plant's side of the link does to this period's reply (None when it does not
+    /// carry out the faults).
     fn plant_fate(&mut self, arrived: Due, seq: u64, t_s: f64) -> Option<Fate> {
         self.plant_side.as_ref()?;
         let m = self.period_faults.reply;
-        if m.acted_by == 0 {
-            return None;
+        if m.acted_by != 0 {
+            self.plan.acted(m.acted_by, seq, t_s, self.clock.now_ns());
         }
-        self.plan.acted(m.acted_by, seq, t_s, self.clock.now_ns());
-        Some(if m.drop {
-            Fate::Dropped
-        } else if m.corrupt {
-            Fate::Corrupt
-        } else {
-            let delay = m.delay_ns as f64 / self.cfg.period_ns as f64;
-            Fate::Arrives(Due::after(seq, arrived.fraction + delay))
-        })
+        let period_s = self.cfg.period_ns as f64 * 1e-9;
+        Some(self.replies.fate(seq, &m, arrived.fraction, period_s))
     }
 
     /// The supervisor's faults due at this period (kill, restart).
@@ -765,6 +787,22 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                     self.record_latency();
                 }
                 (Verdict::Late, _) => {
+                    let before = (self.arrivals.duplicates, self.arrivals.out_of_order);
+                    let seen = self.arrivals.arrive(arrived, &c);
+                    if seen == Seen::New
+                        && pending
+                            .answer
+                            .is_some_and(|(a, _)| a.answers_seq > c.answers_seq)
+                    {
+                        // After this period's answer, not yet delivered: out of order all the
+                        // same.
+                        self.arrivals.out_of_order += 1;
+                    }
+                    self.sequence_events(before, seq, t_s);
+                    if seen == Seen::Duplicate {
+                        // A repetition or an insertion: never a late reply, never acts.
+                        continue;
+                    }
                     self.lp.late_replies += 1;
                     self.trace.set(FLAG_LATE_REPLY);
                     self.phases.push(&PhaseRecord::LateReply {
@@ -774,7 +812,6 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                         seen_ns: now,
                     })?;
                     self.plan.event(Event::LateReply, seq, t_s, now);
-                    self.arrivals.arrive(arrived, &c);
                     pending.late_acts |= self.arrivals.timing() != CommandTiming::PeriodStart;
                 }
                 (Verdict::Invalid, _) => {
@@ -785,9 +822,10 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                 (Verdict::Answer, None) => self.lp.premature_commands += 1,
                 (Verdict::Unexpected, _) if c.answers_seq > seq => self.lp.premature_commands += 1,
                 (Verdict::Unexpected, _) => {
-                    self.lp.rejected_commands += 1;
+                    // A second answer to this period: a duplicate of its sequence number.
+                    self.arrivals.duplicates += 1;
                     self.trace.set(FLAG_REJECTED);
-                    self.plan.event(Event::Rejected, seq, t_s, now);
+                    self.plan.event(Event::Duplicate, seq, t_s, now);
                 }
             }
         }
@@ -991,6 +1029,8 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         lp.overruns = schedule.overruns;
         lp.late_applied = arrivals.late_applied;
         lp.late_discarded = arrivals.late_discarded;
+        lp.duplicate_commands = arrivals.duplicates;
+        lp.out_of_order_commands = arrivals.out_of_order;
         lp.controller_restarts = ctl.restarts;
         lp.refused_greetings = ctl.refused;
         let totals = latency.finish(clock.now_ns(), status)?;
