@@ -40,6 +40,7 @@ pub mod pi;
 pub mod riccati;
 pub mod sampled;
 pub mod stability;
+pub mod worst_jitter;
 
 pub use law::{ControlLaw, LawError, LQR_STATE_WEIGHT};
 pub use lqr::{LateralLqr, LqrError};

@@ -127,6 +127,25 @@ impl LevitationLoop {
         )
     }
 
+    /// The largest jitter J the loop takes at `period_s` whatever the pattern of its delays in
+    /// [0, J], as far as the switching patterns of [`maglev_controller::worst_jitter`] find
+    /// (s), with the worst pattern just past it; up to 1 s (or
+    /// [`sampled::MAX_DELAY_PERIODS`] periods).
+    pub fn worst_jitter_margin(
+        &self,
+        period_s: f64,
+    ) -> Result<Option<(f64, maglev_controller::worst_jitter::Worst)>, EigenError> {
+        maglev_controller::worst_jitter::worst_case_margin(
+            &self.plant,
+            &self.feedback(period_s),
+            period_s,
+            maglev_controller::worst_jitter::MAX_PATTERN,
+            self.neutral,
+            sampled::delay_limit(period_s, 1.0),
+            self.delay_margin(period_s)?,
+        )
+    }
+
     /// The longest period the loop stays stable at with its gains (s).
     pub fn period_limit(&self, period_s: f64) -> Result<Option<f64>, EigenError> {
         match &self.gains {

@@ -9,6 +9,9 @@
 //! - `delay@T1-T2:X` — every reply in [T1, T2) late by X; `delay@T1-T2:X-Y` — by a seeded random
 //!   delay uniform in [X, Y];
 //! - `jitter@T1-T2:J` — every reply in [T1, T2) late by a seeded random delay uniform in [0, J];
+//!   `jitter@T1-T2:J:PATTERN` — by a deterministic pattern instead, repeating from T1: each
+//!   sample's delay J or 0 by the pattern's bits (`1,0,0`, at most 64), or `alternate` (`1,0`) —
+//!   what `params` and the margins report as the worst pattern;
 //! - `drop@T1-T2:P` — each reply in [T1, T2) dropped with probability P (seeded);
 //! - `corrupt@T1-T2` — replies in [T1, T2) carry NaN or out-of-range voltages;
 //! - `repeat@T1-T2` — in place of each new reply, the last one delivered arrives again (its
@@ -53,6 +56,9 @@ pub enum Fault {
         from_s: f64,
         to_s: f64,
         max_ns: u64,
+        /// Empty: random, uniform in [0, J]. Else each sample's delay is J × its bit, repeating
+        /// from the window's start.
+        pattern: Vec<u8>,
     },
     Drop {
         from_s: f64,
@@ -172,6 +178,34 @@ fn window(spec: &str, s: &str) -> Result<(f64, f64), FaultParseError> {
     Ok((a, b))
 }
 
+/// The longest jitter pattern (its bits travel in one `u64` of the directive).
+pub const MAX_PATTERN_LEN: usize = 64;
+
+/// `alternate`, or bits `1,0,0` (each 0 or 1, at most [`MAX_PATTERN_LEN`]).
+fn parse_pattern(s: &str) -> Result<Vec<u8>, String> {
+    if s.trim() == "alternate" {
+        return Ok(vec![1, 0]);
+    }
+    let bits: Vec<u8> = s
+        .split(',')
+        .map(|b| match b.trim() {
+            "0" => Ok(0),
+            "1" => Ok(1),
+            other => Err(format!(
+                "the pattern's step {} is not 0 or 1 (a pattern is `alternate` or bits like 1,0,0)",
+                quote(other)
+            )),
+        })
+        .collect::<Result<_, _>>()?;
+    if bits.len() > MAX_PATTERN_LEN {
+        return Err(format!(
+            "a pattern has at most {MAX_PATTERN_LEN} steps, this one {}",
+            bits.len()
+        ));
+    }
+    Ok(bits)
+}
+
 impl FromStr for Fault {
     type Err = FaultParseError;
     fn from_str(spec: &str) -> Result<Self, Self::Err> {
@@ -219,10 +253,15 @@ impl FromStr for Fault {
                     .split_once(':')
                     .ok_or_else(|| err(spec, "jitter needs an amplitude: jitter@T1-T2:J"))?;
                 let (from_s, to_s) = window(spec, w)?;
+                let (j, pattern) = match j.split_once(':') {
+                    Some((j, p)) => (j, parse_pattern(p).map_err(|e| err(spec, e))?),
+                    None => (j, Vec::new()),
+                };
                 Ok(Self::Jitter {
                     from_s,
                     to_s,
                     max_ns: dur(j)?,
+                    pattern,
                 })
             }
             "drop" => {
@@ -319,7 +358,22 @@ impl fmt::Display for Fault {
                 from_s,
                 to_s,
                 max_ns,
-            } => write!(f, "jitter@{from_s}-{to_s}:{}", d(*max_ns)),
+                pattern,
+            } if pattern.is_empty() => write!(f, "jitter@{from_s}-{to_s}:{}", d(*max_ns)),
+            Self::Jitter {
+                from_s,
+                to_s,
+                max_ns,
+                pattern,
+            } => {
+                let bits: Vec<String> = pattern.iter().map(|b| b.to_string()).collect();
+                write!(
+                    f,
+                    "jitter@{from_s}-{to_s}:{}:{}",
+                    d(*max_ns),
+                    bits.join(",")
+                )
+            }
             Self::Drop {
                 from_s,
                 to_s,
@@ -419,10 +473,19 @@ impl Fault {
                 from_s,
                 to_s,
                 max_ns,
+                ref pattern,
             } => {
                 d.kind = DIRECTIVE_DELAY;
                 (d.from_seq, d.until_seq) = (seq(from_s), seq(to_s));
                 (d.delay_min_ns, d.delay_max_ns) = (0, max_ns);
+                if !pattern.is_empty() {
+                    d.kind = DIRECTIVE_PATTERN;
+                    d.pattern_len = pattern.len() as u32;
+                    d.pattern_bits = pattern
+                        .iter()
+                        .enumerate()
+                        .fold(0, |b, (i, &x)| b | u64::from(x) << i);
+                }
             }
             Self::Drop {
                 from_s,
@@ -478,6 +541,7 @@ pub const DIRECTIVE_REPEAT: u32 = 5;
 pub const DIRECTIVE_REORDER: u32 = 6;
 pub const DIRECTIVE_INSERT: u32 = 7;
 pub const DIRECTIVE_OVERRUN: u32 = 8;
+pub const DIRECTIVE_PATTERN: u32 = 9;
 
 /// Plant → controller on the `control` channel: misbehave for samples `from_seq..until_seq`.
 /// Sent for the whole schedule right after the setup (and again to a restarted controller), so
@@ -501,6 +565,11 @@ pub struct FaultDirective {
     pub probability: f64,
     /// Seed of the controller's draws for this directive.
     pub seed: u64,
+    /// Pattern: bit i set if sample `from_seq + i` (repeating every `pattern_len`) is late by
+    /// `delay_max_ns`, clear if it is not late at all.
+    pub pattern_bits: u64,
+    pub pattern_len: u32,
+    pub _reserved: u32,
 }
 
 impl FaultDirective {
@@ -590,6 +659,16 @@ impl ControllerFaults {
                     m.stall_ns = m.stall_ns.max(d.stall_ns);
                     d.stall_ns > 0
                 }
+                DIRECTIVE_PATTERN => {
+                    let step = (seq - d.from_seq) % u64::from(d.pattern_len.max(1));
+                    let delay = if d.pattern_bits >> step & 1 == 1 {
+                        d.delay_max_ns
+                    } else {
+                        0
+                    };
+                    m.delay_ns += delay;
+                    delay > 0
+                }
                 DIRECTIVE_DELAY => {
                     let span = d.delay_max_ns - d.delay_min_ns;
                     let delay = d.delay_min_ns + (d.draw(seq) * span as f64) as u64;
@@ -678,6 +757,7 @@ mod tests {
                     from_s: 0.0,
                     to_s: 5.0,
                     max_ns: 300_000,
+                    pattern: Vec::new(),
                 },
             ),
             (
@@ -766,6 +846,8 @@ mod tests {
             ("delay@0.5-1e-3:1ms", "empty"),
             ("stall@1:", "a duration is missing"),
             ("repeat@2-1", "empty"),
+            ("jitter@0-1:1ms:1,2", "`2` is not 0 or 1"),
+            ("jitter@0-1:1ms:often", "`often` is not 0 or 1"),
             ("insert@0-1", "insert needs a rate"),
             ("insert@0-1:0", "not a number of commands per second"),
             ("insert@0-1:nan", "not a number of commands per second"),

@@ -163,6 +163,7 @@ pub fn contract(run: &RunId) -> Contract {
             ("DIRECTIVE_REORDER", f::DIRECTIVE_REORDER.into()),
             ("DIRECTIVE_INSERT", f::DIRECTIVE_INSERT.into()),
             ("DIRECTIVE_OVERRUN", f::DIRECTIVE_OVERRUN.into()),
+            ("DIRECTIVE_PATTERN", f::DIRECTIVE_PATTERN.into()),
             ("UNKNOWN_NS", t::UNKNOWN_NS),
             ("RUN_ATTACHING", t::RUN_ATTACHING.into()),
             ("RUN_RUNNING", t::RUN_RUNNING.into()),
@@ -328,7 +329,7 @@ messages! {
     },
     FaultDirective {
         id: "the fault's index in the schedule",
-        kind: "`DIRECTIVE_STALL` (1), `DIRECTIVE_DELAY` (2), `DIRECTIVE_DROP` (3), `DIRECTIVE_CORRUPT` (4), `DIRECTIVE_REPEAT` (5), `DIRECTIVE_REORDER` (6), `DIRECTIVE_INSERT` (7), `DIRECTIVE_OVERRUN` (8)",
+        kind: "`DIRECTIVE_STALL` (1), `DIRECTIVE_DELAY` (2), `DIRECTIVE_DROP` (3), `DIRECTIVE_CORRUPT` (4), `DIRECTIVE_REPEAT` (5), `DIRECTIVE_REORDER` (6), `DIRECTIVE_INSERT` (7), `DIRECTIVE_OVERRUN` (8), `DIRECTIVE_PATTERN` (9)",
         from_seq: "first sample it covers",
         until_seq: "first sample after it",
         stall_ns: "stall: how long to stop answering (wall clock, ns)",
@@ -336,6 +337,9 @@ messages! {
         delay_max_ns: "delay: the upper end (ns)",
         probability: "drop: probability of dropping each reply; insert: of a stale command after it",
         seed: "seed of the draws for this directive",
+        pattern_bits: "pattern: bit i set if sample from_seq + i (repeating every pattern_len) is late by delay_max_ns, clear if not late",
+        pattern_len: "pattern: its length (1–64)",
+        _reserved: "0",
     },
     PeriodPhases {
         scheduled_ns: "the period's start on the plant's absolute schedule",

@@ -736,3 +736,54 @@ fn campaigns_md_example_is_a_campaign_and_its_tables_name_every_key() {
         );
     }
 }
+
+#[test]
+fn model_md_worst_case_jitter_table_is_what_params_prints() {
+    let us = |s: f64| format!("{:.1} µs", s * 1e6);
+    let mut t = String::from(
+        "| model | car | constant-delay margin | worst-case jitter margin | worst loop | worst pattern |\n| --- | --- | ---: | ---: | --- | --- |\n",
+    );
+    for (model, vehicle, car) in [
+        ("paper", "mg1", "rigid"),
+        ("paper", "mg2", "rigid"),
+        ("ems", "mg1", "rigid"),
+        ("ems", "mg2", "rigid"),
+        ("ems", "mg1", "modules"),
+        ("ems", "mg2", "modules"),
+    ] {
+        let o = maglev_tests::plant()
+            .args([
+                "params",
+                "--model",
+                model,
+                "--vehicle",
+                vehicle,
+                "--car",
+                car,
+                "--json",
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        let p: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let worst = p["jitter_worst_margin_s"].as_f64().unwrap();
+        let (name, l) = p["levitation_poles"]
+            .as_object()
+            .unwrap()
+            .iter()
+            .find(|(_, l)| l["jitter_worst_margin_s"].as_f64() == Some(worst))
+            .unwrap();
+        t += &format!(
+            "| {model} {} | {car} | {} | {} | {name} | {} |\n",
+            vehicle.to_uppercase().replace("MG", "MG-"),
+            us(p["delay_margin_s"].as_f64().unwrap()),
+            us(worst),
+            l["jitter_worst_pattern"].as_str().unwrap()
+        );
+    }
+    let doc = std::fs::read_to_string(root().join("docs/MODEL.md")).unwrap();
+    assert!(
+        embedded(&doc, "worst jitter") == t,
+        "MODEL.md's worst-case jitter table should be:\n{t}"
+    );
+}

@@ -178,3 +178,88 @@ fn bad_margins_input_is_refused_with_nothing_written() {
         assert!(!out.exists(), "{args:?}: something was written");
     }
 }
+
+/// The worst case of jitter (docs/MODEL.md §8.4): for the paper's MG-2 below the constant-delay
+/// margin and the random-jitter margin, predicted and found; the worst pattern at 1.1× the
+/// predicted margin leaves the band in simulated and in real time, at 0.9× it does not; for the
+/// EMS the worst pattern found is the constant delay itself.
+#[test]
+fn the_worst_case_jitter_is_below_the_constant_delay_and_its_pattern_fails_just_past_it() {
+    let _serial = serial();
+    let out = scratch("margins-worst-jitter");
+    let m = ok(
+        &out,
+        &[
+            "--model",
+            "paper",
+            "--spans",
+            "3",
+            "--no-realtime",
+            "--dimensions",
+            "delay_s,jitter_s,jitter_worst_s",
+        ],
+    );
+    let get = |d: &str, k: &str| m["margins"][d][k].as_f64().unwrap();
+    let worst = get("jitter_worst_s", "predicted");
+    assert!(worst < get("delay_s", "predicted"), "{m}");
+    let found = get("jitter_worst_s", "virtual");
+    assert!(
+        found < get("delay_s", "virtual") && found < get("jitter_s", "virtual"),
+        "{m}"
+    );
+    assert!(
+        (found / worst - 1.0).abs() < 0.1,
+        "virtual {found} vs predicted {worst}"
+    );
+    assert_eq!(m["margins"]["jitter_s"]["case"], "random");
+    let pattern = m["margins"]["jitter_worst_s"]["pattern"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert_eq!(
+        pattern, "1,0",
+        "the paper's loop is worst under alternating delays"
+    );
+    // The band the margins judge by: 20 ± 15 mm.
+    let (lo, hi) = (0.005, 0.035);
+    for (factor, fails) in [(1.1, true), (0.9, false)] {
+        let fault = format!("jitter@0-3:{:.1}us:{pattern}", worst * factor * 1e6);
+        for cmd_name in ["simulate", "run"] {
+            let dir = out.join(format!("{cmd_name}-{factor}"));
+            let mut cmd = plant();
+            cmd.args([cmd_name, "--spans", "3", "--duration", "3", "--quiet"])
+                .args(["--fault", &fault]);
+            if cmd_name == "run" {
+                cmd.args(["--on-loss", "hold", "--allow-contact"]);
+            }
+            cmd.arg("--out").arg(&dir);
+            let o = run_with_watchdog(cmd, LIMIT);
+            assert!(
+                matches!(o.status.code(), Some(0 | 3 | 4 | 7)),
+                "{}",
+                stderr(&o)
+            );
+            let v = &read_json(&dir.join("summary.json"))["vehicle"];
+            let (a, b) = (
+                v["gap_z_min"].as_f64().unwrap(),
+                v["gap_z_max"].as_f64().unwrap(),
+            );
+            let left = a < lo || b > hi || v["contact"] == true;
+            assert_eq!(
+                left, fails,
+                "{cmd_name} at {factor}× ({fault}): gap {a}–{b}"
+            );
+        }
+    }
+    // The EMS: no switching pattern is worse than the constant delay.
+    let o = plant()
+        .args(["params", "--model", "ems", "--json"])
+        .output()
+        .unwrap();
+    let p: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (w, d) = (
+        p["jitter_worst_margin_s"].as_f64().unwrap(),
+        p["delay_margin_s"].as_f64().unwrap(),
+    );
+    assert!(w <= d && w > 0.99 * d, "EMS: worst {w} vs delay {d}");
+}

@@ -99,15 +99,18 @@ fn share(rows: &[(u64, f64, String, String)], from: f64, to: f64, cause: &str) -
 #[test]
 fn a_plant_side_delay_and_a_stall_are_the_faults_doing() {
     let _serial = serial();
-    // Every reply in [0.5, 1.0) held back 2 ms by the plant: 500 misses, all the fault's.
+    // Every reply in [0.5, 1.0) held back 2 ms by the plant: 500 misses, the fault's — but for
+    // a period or two in which this shared VM kept the controller from answering at all
+    // (`no_reply`: measured once, 4 of 500), which are the machine's and named as such.
     let (_, rows) = run(
         "delay",
         &["--duration", "1.5", "--fault", "delay@0.5-1.0:2ms"],
     );
     let (n, s) = share(&rows, 0.5, 1.0, "controller_fault");
+    let (_, machine) = share(&rows, 0.5, 1.0, "no_reply");
     assert!(
-        n >= 450 && s == 1.0,
-        "{n} misses in the window, {s} the fault's"
+        n >= 450 && s >= 0.98 && s + machine == 1.0,
+        "{n} misses in the window, {s} the fault's, {machine} without any reply"
     );
     // The controller stopped (SIGSTOP) for 200 ms: its misses are the fault's.
     let (_, rows) = run(

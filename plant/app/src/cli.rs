@@ -35,7 +35,8 @@ pub enum Command {
     /// The paper's studies (Z-N tuning, time histories, speed and magnet sweeps, claims), in
     /// parallel, with CSV, SVG plots and studies.json.
     Studies(StudiesArgs),
-    /// A controller's timing margins — delay, jitter, drop rate, stall, period — predicted,
+    /// A controller's timing margins — delay, jitter (random and worst-case), drop rate, stall,
+    /// period — predicted,
     /// found by bisection in simulated time, and confirmed by real-time runs at 0.8× and 1.25×.
     Margins(Box<MarginsArgs>),
     /// Timing tests as a suite: the cases of a campaign file (runs, simulations, margins, each
@@ -548,8 +549,9 @@ pub struct MarginsArgs {
     /// Output directory: margins.json, margins.svg, and every child run's directory.
     #[arg(long, value_name = "DIR", default_value = "runs/margins")]
     pub out: PathBuf,
-    /// The dimensions to measure (comma-separated): delay_s, jitter_s, drop_rate, stall_s,
-    /// period_s. [default: all]
+    /// The dimensions to measure (comma-separated): delay_s, jitter_s (random), jitter_worst_s
+    /// (the worst switching pattern, docs/MODEL.md §8.4), drop_rate, stall_s, period_s.
+    /// [default: all]
     #[arg(long, value_name = "D,D,…", value_delimiter = ',', value_parser = parse_dimension)]
     pub dimensions: Option<Vec<crate::margins::dimension::Dimension>>,
     /// A run fails when a magnet touches or a gap leaves h_z0 ± this band (mm).

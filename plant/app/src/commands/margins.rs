@@ -43,9 +43,16 @@ pub fn run(args: MarginsArgs) -> Result<crate::ending::Ending> {
             }
         }
     };
+    let dimensions = args.dimensions.unwrap_or_else(|| Dimension::ALL.to_vec());
+    // The worst-case jitter runs with the worst pattern theory finds (alternating if none).
+    let jitter_pattern = match dimensions.contains(&Dimension::JitterWorst) {
+        true => crate::margins::worst_jitter(&model)?.map_or("1,0".into(), |w| w.1),
+        false => String::new(),
+    };
     let plan = Plan {
         scenario,
-        dimensions: args.dimensions.unwrap_or_else(|| Dimension::ALL.to_vec()),
+        dimensions,
+        jitter_pattern,
         band: Band {
             gap0_m: gap0,
             band_m,

@@ -18,6 +18,14 @@ use std::fmt::Write as _;
 /// Poles as (re, im) pairs.
 type Pairs = Vec<[f64; 2]>;
 
+/// A switching pattern as the fault grammar writes it (`jitter@A-B:J:1,0,0`).
+pub fn pattern_text(bits: &[u8]) -> String {
+    bits.iter()
+        .map(|b| b.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
 fn pairs(p: &[Complex<f64>]) -> Pairs {
     p.iter().map(|p| [p.re, p.im]).collect()
 }
@@ -33,6 +41,11 @@ pub struct LoopReport {
     pub max_abs_z: f64,
     /// Largest added transport delay with every sampled pole inside the unit circle (s).
     pub delay_margin_s: Option<f64>,
+    /// Largest jitter J with no switching pattern of delays in [0, J] destabilising the loop
+    /// (s; docs/MODEL.md §8.4), and the worst pattern just past it (1 = a delay of J, 0 = none,
+    /// repeating).
+    pub jitter_worst_margin_s: Option<f64>,
+    pub jitter_worst_pattern: Option<String>,
     /// Longest period at which these gains stay stable (s).
     pub max_stable_period_s: Option<f64>,
     /// Smallest phase margin (deg) and its crossover (rad/s).
@@ -44,12 +57,15 @@ impl LoopReport {
     fn of(l: &LevitationLoop, period_s: f64) -> Result<Self, EigenError> {
         let z = l.significant_poles(period_s)?;
         let pm = l.phase_margin(period_s);
+        let worst = l.worst_jitter_margin(period_s)?;
         Ok(Self {
             continuous: pairs(&l.continuous_poles(period_s)?),
             sampled_s: pairs(&maglev_controller::sampled::as_continuous(&z, period_s)),
             sampled_z: pairs(&z),
             max_abs_z: l.max_abs(period_s, 0.0)?,
             delay_margin_s: l.delay_margin(period_s)?,
+            jitter_worst_margin_s: worst.as_ref().map(|w| w.0),
+            jitter_worst_pattern: worst.map(|w| pattern_text(&w.1.pattern)),
             max_stable_period_s: l.period_limit(period_s)?,
             phase_margin_deg: pm.map(|p| p.1),
             crossover_rad_per_s: pm.map(|p| p.0),
@@ -94,6 +110,7 @@ pub struct DerivedParams {
     /// The car's: the smaller of heave's and pitch's.
     pub max_stable_period_s: Option<f64>,
     pub delay_margin_s: Option<f64>,
+    pub jitter_worst_margin_s: Option<f64>,
     pub phase_margin_deg: Option<f64>,
     /// `paper`: K_p, K_i and the roots of Γ0 s³ + (Kp + R0 h_z0) s² + Ki s + 2 R0 ρ g for heave
     /// (ρ = 1) and pitch; the sampled loops' largest |z| but the neutral z = 1.
@@ -216,6 +233,7 @@ impl DerivedParams {
             ("period_s", "s"),
             ("max_stable_period_s", "s"),
             ("delay_margin_s", "s"),
+            ("jitter_worst_margin_s", "s"),
             ("phase_margin_deg", "°"),
         ]
         .into_iter()
@@ -253,6 +271,7 @@ impl DerivedParams {
             gains: gain_sheet(&setup),
             max_stable_period_s: min_of(reports.iter().map(|r| r.1.max_stable_period_s)),
             delay_margin_s: min_of(reports.iter().map(|r| r.1.delay_margin_s)),
+            jitter_worst_margin_s: min_of(reports.iter().map(|r| r.1.jitter_worst_margin_s)),
             phase_margin_deg: min_of(reports.iter().map(|r| r.1.phase_margin_deg)),
             levitation_poles: reports.into_iter().collect(),
             Kp: paper.then_some(c.kp),

@@ -10,9 +10,13 @@ pub enum Dimension {
     /// A fixed added transport delay of every reply (s).
     #[serde(rename = "delay_s")]
     Delay,
-    /// A random added delay, uniform in [0, J] per reply (s).
+    /// A random added delay, uniform in [0, J] per reply (s): the random case.
     #[serde(rename = "jitter_s")]
     Jitter,
+    /// An added delay switching between 0 and J in the worst pattern theory finds (s): the
+    /// worst case (docs/MODEL.md §8.4).
+    #[serde(rename = "jitter_worst_s")]
+    JitterWorst,
     /// The probability that a reply is lost.
     #[serde(rename = "drop_rate")]
     DropRate,
@@ -28,9 +32,10 @@ pub enum Dimension {
 pub const STALL_AT_S: f64 = 1.0;
 
 impl Dimension {
-    pub const ALL: [Dimension; 5] = [
+    pub const ALL: [Dimension; 6] = [
         Self::Delay,
         Self::Jitter,
+        Self::JitterWorst,
         Self::DropRate,
         Self::Stall,
         Self::Period,
@@ -41,6 +46,7 @@ impl Dimension {
         match self {
             Self::Delay => "delay_s",
             Self::Jitter => "jitter_s",
+            Self::JitterWorst => "jitter_worst_s",
             Self::DropRate => "drop_rate",
             Self::Stall => "stall_s",
             Self::Period => "period_s",
@@ -70,7 +76,7 @@ impl Dimension {
     pub fn range(self, base: &Scenario) -> (f64, f64) {
         let duration = base.duration_s.unwrap_or(1.0);
         match self {
-            Self::Delay | Self::Jitter => (0.0, 1.0_f64.min(duration / 2.0)),
+            Self::Delay | Self::Jitter | Self::JitterWorst => (0.0, 1.0_f64.min(duration / 2.0)),
             Self::DropRate => (0.0, 1.0),
             Self::Stall => (0.0, (duration - STALL_AT_S).max(0.0)),
             // No longer than the longest step the models are verified at (a longer one is refused).
@@ -92,7 +98,7 @@ impl Dimension {
     pub fn first_guess(self, base: &Scenario) -> f64 {
         let (lo, hi) = self.range(base);
         match self {
-            Self::Delay | Self::Jitter => base.dt_s,
+            Self::Delay | Self::Jitter | Self::JitterWorst => base.dt_s,
             Self::DropRate => 0.5,
             Self::Stall => 0.05_f64.min(hi),
             Self::Period => 2.0 * lo,
@@ -100,8 +106,9 @@ impl Dimension {
     }
 
     /// The scenario with this dimension at `x`. `real`: for a real-time run (a delay is then a
-    /// fault the controller carries out, not an emulated one).
-    pub fn apply(self, base: &Scenario, x: f64, real: bool) -> Scenario {
+    /// fault the controller carries out, not an emulated one). `pattern`: the worst jitter's
+    /// (`1,0`, …), for [`Self::JitterWorst`].
+    pub fn apply(self, base: &Scenario, x: f64, real: bool, pattern: &str) -> Scenario {
         let mut s = base.clone();
         let end = base.duration_s.unwrap_or(1.0);
         let us = |v: f64| format!("{:.3}us", v * 1e6);
@@ -109,6 +116,7 @@ impl Dimension {
             Self::Delay if real => s.faults.push(format!("delay@0-{end}:{}", us(x))),
             Self::Delay => s.command_delay_s = x,
             Self::Jitter => s.faults.push(format!("jitter@0-{end}:{}", us(x))),
+            Self::JitterWorst => s.faults.push(format!("jitter@0-{end}:{}:{pattern}", us(x))),
             Self::DropRate => s.faults.push(format!("drop@0-{end}:{x}")),
             Self::Stall => s.faults.push(format!("stall@{STALL_AT_S}:{}", us(x))),
             Self::Period => {
@@ -139,11 +147,11 @@ mod tests {
             assert_eq!(Dimension::parse(d.key()), Ok(d));
             let x = d.first_guess(&base);
             for real in [false, true] {
-                d.apply(&base, x, real).validate().unwrap();
+                d.apply(&base, x, real, "1,0").validate().unwrap();
             }
         }
         assert!(Dimension::parse("latency").unwrap_err().contains("delay_s"));
-        let real = Dimension::Delay.apply(&base, 7e-4, true);
+        let real = Dimension::Delay.apply(&base, 7e-4, true, "");
         assert_eq!(real.faults, vec!["delay@0-3:700.000us".to_string()]);
         assert_eq!(real.command_delay_s, 0.0);
     }
@@ -154,7 +162,7 @@ mod tests {
         for d in Dimension::ALL {
             let (_, cap) = d.range(&base);
             for real in [false, true] {
-                d.apply(&base, cap, real).validate().unwrap();
+                d.apply(&base, cap, real, "1,0").validate().unwrap();
             }
         }
     }

@@ -4,7 +4,7 @@
 //! real time by one run just inside the margin (0.8×) that must survive and one just outside
 //! (1.25×) that must fail.
 //!
-//! - [`dimension`]: the five dimensions and how a value of each becomes a scenario;
+//! - [`dimension`]: the six dimensions and how a value of each becomes a scenario;
 //! - [`search`]: one probe run, and the bisection;
 //! - [`realtime`]: the child `maglev-plant run`s (the confirmations; every probe of an outside
 //!   controller);
@@ -47,6 +47,9 @@ pub struct Plan {
     pub quick: bool,
     pub controller: Controller,
     pub realtime: bool,
+    /// The worst jitter pattern theory finds (`jitter_worst_s` runs with it): `1,0`, ….
+    #[serde(default)]
+    pub jitter_pattern: String,
 }
 
 /// What the command was asked to do.
@@ -107,14 +110,32 @@ pub fn predicted(model: &Model, d: Dimension) -> Result<Option<f64>> {
     };
     Ok(match d {
         Dimension::Delay => min(each(&|l| l.delay_margin(t))?),
+        Dimension::JitterWorst => worst_jitter(model)?.map(|w| w.0),
         Dimension::Period => min(each(&|l| l.period_limit(t))?),
         _ => None,
     })
 }
 
+/// The smallest worst-case jitter margin of the model's loops, with its worst pattern (as the
+/// fault grammar writes it).
+pub fn worst_jitter(model: &Model) -> Result<Option<(f64, String)>> {
+    let mut best: Option<(f64, String)> = None;
+    for l in levitation_loops(model) {
+        let w = l
+            .worst_jitter_margin(model.dt_s)
+            .context("the levitation loops cannot be analysed")?;
+        if let Some((m, worst)) = w {
+            if best.as_ref().is_none_or(|b| m < b.0) {
+                best = Some((m, crate::commands::params::pattern_text(&worst.pattern)));
+            }
+        }
+    }
+    Ok(best)
+}
+
 /// One probe of the search: in this process for the built-in law, else a lockstep child run.
 fn probe(plan: &Plan, base: &Model, d: Dimension, x: f64, out: &Path, n: usize) -> Result<Probe> {
-    let s = d.apply(&plan.scenario, x, false);
+    let s = d.apply(&plan.scenario, x, false, &plan.jitter_pattern);
     match &plan.controller {
         Controller::Builtin => match d {
             // Only the timing differs: the model (rail profile, record) is the same.
@@ -182,7 +203,7 @@ fn confirm(
         // value actually run is the probe's.
         let x = (nominal * margin).min(cap);
         let factor = nominal;
-        let s = d.apply(&plan.scenario, x, true);
+        let s = d.apply(&plan.scenario, x, true, &plan.jitter_pattern);
         let mut discarded = Vec::new();
         loop {
             let tag = match discarded.len() {

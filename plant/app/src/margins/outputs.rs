@@ -69,7 +69,18 @@ impl DimensionResult {
 pub fn json(plan: &Plan, results: &[DimensionResult]) -> Value {
     let mut margins = Map::new();
     for r in results {
-        margins.insert(r.dimension.key().into(), r.json());
+        let mut m = r.json();
+        match r.dimension {
+            // Which jitter: each reply's delay drawn at random, or the worst pattern theory
+            // finds, which every run of the dimension used (1 = a delay of J, 0 = none).
+            Dimension::Jitter => m["case"] = json!("random"),
+            Dimension::JitterWorst => {
+                m["case"] = json!("worst");
+                m["pattern"] = json!(plan.jitter_pattern);
+            }
+            _ => {}
+        }
+        margins.insert(r.dimension.key().into(), m);
     }
     json!({
         "model": plan.scenario.model.name(),
@@ -125,6 +136,10 @@ pub fn side_by_side(files: &[(&str, &Value)]) -> Result<String> {
     head.extend(files.iter().map(|(l, _)| *l));
     let mut t = Table::new(&head);
     for d in Dimension::ALL {
+        // A dimension no file measured has no row.
+        if !results.iter().any(|r| r.iter().any(|x| x.dimension == d)) {
+            continue;
+        }
         let mut row = vec![d.key().to_string()];
         for r in &results {
             row.push(match r.iter().find(|x| x.dimension == d) {
