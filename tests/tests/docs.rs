@@ -172,6 +172,11 @@ fn the_cluster_job_specs_use_flags_that_exist() {
             let words: Vec<String> = line
                 .replace('"', "")
                 .replace("${SLURM_CPUS_PER_TASK:-2}", "2")
+                .replace("${MAGLEV_STUDIES:---model both}", "--model both")
+                .replace(
+                    "${MAGLEV_MARGINS:---model ems --vehicle mg2}",
+                    "--model ems --vehicle mg2",
+                )
                 .split_whitespace()
                 .map(|w| {
                     w.replace("$JOB_COMPLETION_INDEX", "0")

@@ -257,12 +257,20 @@ impl FaultPlan {
             let open = e.recovered_seq.is_none()
                 && (seq < e.end_seq
                     || e.detected_seq.is_some()
-                    || matches!(e.fault, Fault::Restart { .. }));
+                    || matches!(e.fault, Fault::Restart { .. })
+                    || Self::dying(e));
             if relevant && open && best.is_none_or(|b| rank(&self.entries[b]) <= rank(e)) {
                 best = Some(i);
             }
         }
         best.map(|i| &mut self.entries[i])
+    }
+
+    /// A kill that was carried out and whose loss the plant has not seen yet: a process takes a
+    /// moment to die (on a loaded machine past the period of its SIGKILL, measured once: one
+    /// period), and until it is seen gone what goes wrong is the kill's doing.
+    fn dying(e: &Entry) -> bool {
+        matches!(e.fault, Fault::Kill { .. }) && e.acted && e.detected_seq.is_none()
     }
 
     /// Whether entry `e` is active at `seq`: within its window, or after it detected and not
@@ -272,6 +280,7 @@ impl FaultPlan {
             && e.recovered_seq.is_none_or(|r| seq < r)
             && (seq < e.end_seq
                 || e.detected_seq.is_some()
+                || Self::dying(e)
                 || matches!(e.fault, Fault::Restart { .. }) && e.injected_ns.is_some())
     }
 
@@ -523,6 +532,28 @@ mod tests {
         assert_eq!(r[1].kind, Detected::ControllerRestart);
         assert_eq!(r[1].detection_latency_ns, Some(20_000));
         assert_eq!(r[1].recovered_at_s, Some(1.52));
+    }
+
+    #[test]
+    fn a_kill_seen_a_period_late_is_still_the_kills() {
+        // On a loaded machine the killed process was not yet gone at its period's deadline.
+        let mut p = plan(&["kill@1"]);
+        p.mark_acted(0);
+        p.mark_injections(1000, 10);
+        p.event(Event::Miss, 1000, 1.0, 1_000_010);
+        p.event(Event::Miss, 1001, 1.001, 2_000_010);
+        p.event(Event::Lost, 1001, 1.001, 2_000_020);
+        let r = p.records();
+        assert_eq!(r.len(), 1, "no trouble nobody injected: {r:?}");
+        // Seen by its first miss, named by the loss.
+        assert_eq!(r[0].kind, Detected::ControllerLost);
+        assert_eq!(r[0].detection_periods, Some(0));
+        // One that never acted (no process to kill) claims nothing.
+        let mut p = plan(&["kill@1"]);
+        p.mark_injections(1000, 10);
+        p.event(Event::Lost, 1001, 1.001, 2_000_020);
+        let r = p.records();
+        assert_eq!((r.len(), r[0].kind), (2, Detected::Undetected));
     }
 
     #[test]
