@@ -782,7 +782,7 @@ fn a_disk_that_fills_ends_the_recording_cleanly() {
 
 #[test]
 fn the_viewers_verdict_names_are_the_plants() {
-    let plant: Vec<(u32, String)> = maglev_plant_app::ending::Ending::ALL
+    let plant: Vec<(u32, String)> = maglev_plant_app::ending::Ending::RUN
         .iter()
         .map(|e| (u32::from(e.code()), e.name().to_string()))
         .collect();

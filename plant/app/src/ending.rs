@@ -66,6 +66,18 @@ impl Ending {
         }
     }
 
+    /// The verdicts a run or a simulation ends with (a campaign's `cases_failed` is not one).
+    pub const RUN: [Self; 8] = [
+        Self::Ok,
+        Self::Contact,
+        Self::Unconverged,
+        Self::ControllerLost,
+        Self::NonFinite,
+        Self::LeftRail,
+        Self::Unsurvivable,
+        Self::Interrupted,
+    ];
+
     /// Every ending with its code and meaning, for `--help` and the README.
     pub const ALL: [Self; 9] = [
         Self::Ok,
