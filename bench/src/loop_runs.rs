@@ -63,8 +63,7 @@ pub fn run(bins: &Bins, spec: &LoopSpec, duration_s: f64, dir: &Path) -> Result<
     // A verdict (the car touched or left its rail, the solver, the controller lost) is a result:
     // the report is written and says so; the bench counts its misses like any other run's.
     // Only an interruption (130) is not: the bench was asked to stop.
-    let verdicts: Vec<i32> = Ending::RUN
-        .iter()
+    let verdicts: Vec<i32> = Ending::run_verdicts()
         .filter(|e| !matches!(e, Ending::Interrupted))
         .map(|e| i32::from(e.code()))
         .collect();

@@ -117,14 +117,18 @@ pub fn max_abs(
     delay: f64,
     neutral: bool,
 ) -> Result<f64, EigenError> {
-    let m = closed_loop(p, f, t, delay);
+    spectral_radius(&closed_loop(p, f, t, delay), neutral.then_some(1e-7))
+}
+
+/// The largest |z| of `m`, leaving out eigenvalues within `neutral` of 1 if given (a neutral
+/// mode); infinite when the matrix is not finite or an eigenvalue is not a number.
+pub fn spectral_radius(m: &DMatrix<f64>, neutral: Option<f64>) -> Result<f64, EigenError> {
     if m.iter().any(|x| !x.is_finite()) {
         return Ok(f64::INFINITY);
     }
-    let mut z = eigenvalues(&m)?;
-    z.sort_by(|a, b| a.norm().total_cmp(&b.norm()).then(a.im.total_cmp(&b.im)));
-    Ok(z.iter()
-        .filter(|z| !(neutral && (*z - Complex::new(1.0, 0.0)).norm() < 1e-7))
+    Ok(eigenvalues(m)?
+        .iter()
+        .filter(|z| neutral.is_none_or(|tol| (*z - Complex::new(1.0, 0.0)).norm() >= tol))
         .map(|z| {
             if z.norm().is_nan() {
                 f64::INFINITY

@@ -20,9 +20,9 @@
 //! radius over all patterns would be a proof the other way, and is not computed. The constant
 //! delay J is among the patterns (all ones), so the margin is never above the constant-delay one.
 
-use crate::eigen::{eigenvalues, EigenError};
-use crate::sampled::{bisect, zoh, Feedback, Plant};
-use nalgebra::{Complex, DMatrix};
+use crate::eigen::EigenError;
+use crate::sampled::{bisect, spectral_radius, zoh, Feedback, Plant};
+use nalgebra::DMatrix;
 
 /// The longest switching pattern searched (periods).
 pub const MAX_PATTERN: usize = 10;
@@ -102,23 +102,10 @@ pub fn period_map(p: &Plant, f: &Feedback, t: f64, delays: &[f64]) -> DMatrix<f6
     m
 }
 
-/// The largest |z| of a matrix, leaving out a neutral z = 1 if `neutral`; infinite when the
-/// matrix is not finite.
+/// The largest |z| of a pattern's product, leaving out a neutral z = 1 if `neutral` (within
+/// 1e-6: a product of many maps carries their rounding).
 fn radius(m: &DMatrix<f64>, neutral: bool) -> Result<f64, EigenError> {
-    if m.iter().any(|x| !x.is_finite()) {
-        return Ok(f64::INFINITY);
-    }
-    Ok(eigenvalues(m)?
-        .into_iter()
-        .filter(|z| !(neutral && (*z - Complex::new(1.0, 0.0)).norm() < 1e-6))
-        .map(|z| {
-            if z.norm().is_nan() {
-                f64::INFINITY
-            } else {
-                z.norm()
-            }
-        })
-        .fold(0.0, f64::max))
+    spectral_radius(m, neutral.then_some(1e-6))
 }
 
 /// Growth per period of the loop under the periodic pattern of delays `pattern` (s), each below

@@ -300,3 +300,16 @@ pub fn python_venv(name: &str, import: &str, packages: &[&str]) -> PathBuf {
     assert!(ready(&py), "`import {import}` fails in {}", venv.display());
     py
 }
+
+/// The faults of ISO 26262-6 Annex D the rig adds, as flags: a repetition, a reordered window, ~60
+/// insertions and an overrun of 2.5 periods, over a 2 s run.
+pub const SEQUENCE_FAULTS: [&str; 8] = [
+    "--fault",
+    "repeat@0.5-0.52",
+    "--fault",
+    "reorder@0.8-0.9",
+    "--fault",
+    "insert@1.1-1.3:300",
+    "--fault",
+    "overrun@1.5-1.6:2500us",
+];

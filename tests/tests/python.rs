@@ -136,23 +136,8 @@ fn the_python_controller_reproduces_simulate_in_lockstep_for_both_models() {
 #[test]
 fn the_python_controller_under_the_sequence_faults_reproduces_simulate_in_lockstep() {
     let _serial = serial();
-    let args = [
-        "--model",
-        "ems",
-        "--spans",
-        "3",
-        "--duration",
-        "2",
-        "--fault",
-        "repeat@0.5-0.52",
-        "--fault",
-        "reorder@0.8-0.9",
-        "--fault",
-        "insert@1.1-1.3:300",
-        "--fault",
-        "overrun@1.5-1.6:2500us",
-    ];
-    let r = lockstep_matches_simulate("sequence-faults", &args);
+    let args = ["--model", "ems", "--spans", "3", "--duration", "2"];
+    let r = lockstep_matches_simulate("sequence-faults", &[&args[..], &SEQUENCE_FAULTS].concat());
     let l = &r["loop"];
     assert!(l["duplicate_commands"].as_u64().unwrap() > 20, "{l}");
     assert_eq!(l["out_of_order_commands"], 50, "{l}");

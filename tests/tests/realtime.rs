@@ -184,18 +184,6 @@ fn lockstep_equals_simulate_bit_for_bit() {
     assert_eq!(l["out_of_order_commands"], 50, "{l}");
 }
 
-/// The faults of ISO 26262-6 Annex D the rig adds, as flags.
-pub const SEQUENCE_FAULTS: [&str; 8] = [
-    "--fault",
-    "repeat@0.5-0.52",
-    "--fault",
-    "reorder@0.8-0.9",
-    "--fault",
-    "insert@1.1-1.3:300",
-    "--fault",
-    "overrun@1.5-1.6:2500us",
-];
-
 #[test]
 fn a_controller_built_against_another_layout_is_refused() {
     let _serial = serial();

@@ -782,8 +782,7 @@ fn a_disk_that_fills_ends_the_recording_cleanly() {
 
 #[test]
 fn the_viewers_verdict_names_are_the_plants() {
-    let plant: Vec<(u32, String)> = maglev_plant_app::ending::Ending::RUN
-        .iter()
+    let plant: Vec<(u32, String)> = maglev_plant_app::ending::Ending::run_verdicts()
         .map(|e| (u32::from(e.code()), e.name().to_string()))
         .collect();
     let scope: Vec<(u32, String)> = maglev_scope::verdict::VERDICTS

@@ -66,18 +66,6 @@ impl Ending {
         }
     }
 
-    /// The verdicts a run or a simulation ends with (a campaign's `cases_failed` is not one).
-    pub const RUN: [Self; 8] = [
-        Self::Ok,
-        Self::Contact,
-        Self::Unconverged,
-        Self::ControllerLost,
-        Self::NonFinite,
-        Self::LeftRail,
-        Self::Unsurvivable,
-        Self::Interrupted,
-    ];
-
     /// Every ending with its code and meaning, for `--help` and the README.
     pub const ALL: [Self; 9] = [
         Self::Ok,
@@ -90,6 +78,12 @@ impl Ending {
         Self::CasesFailed,
         Self::Interrupted,
     ];
+
+    /// The verdicts a run or a simulation ends with: every ending but a campaign's
+    /// `cases_failed`.
+    pub fn run_verdicts() -> impl Iterator<Item = Self> {
+        Self::ALL.into_iter().filter(|e| *e != Self::CasesFailed)
+    }
 
     /// The name in `report.json → verdict`.
     pub fn name(self) -> &'static str {

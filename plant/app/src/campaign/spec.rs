@@ -448,7 +448,7 @@ fn expectations(e: &toml::Table, kind: Kind, checked: &Checked) -> Result<Vec<Ex
             ),
             "verdict" => {
                 only(&[Kind::Run])?;
-                let names: Vec<&str> = crate::ending::Ending::RUN.iter().map(|e| e.name()).collect();
+                let names: Vec<&str> = crate::ending::Ending::run_verdicts().map(|e| e.name()).collect();
                 let s = string(v)
                     .filter(|s| names.contains(&s.as_str()))
                     .ok_or_else(|| anyhow!("`expect.verdict` must be one of {}", names.join(", ")))?;

@@ -94,9 +94,7 @@ pub fn run(
         crate::ending::Interrupted::check()?;
         bail!("the run in {} was interrupted from outside", out.display());
     }
-    let ending = Ending::RUN
-        .into_iter()
-        .find(|e| verdict == Some(i32::from(e.code())));
+    let ending = Ending::run_verdicts().find(|e| verdict == Some(i32::from(e.code())));
     let Some(ending) = ending else {
         bail!(
             "the run in {} failed ({}): {}",

@@ -379,16 +379,11 @@ impl FaultPlan {
                 } else if entry.detected_seq.is_some()
                     && entry.recovered_seq.is_none()
                     && seq >= entry.end_seq.min(entry.detected_seq.unwrap_or(0) + 1)
-                    && !(matches!(
-                        entry.fault,
-                        Fault::Delay { .. }
-                            | Fault::Drop { .. }
-                            | Fault::Corrupt { .. }
-                            | Fault::Repeat { .. }
-                            | Fault::Reorder { .. }
-                            | Fault::Insert { .. }
-                            | Fault::Overrun { .. }
-                    ) && seq < entry.end_seq)
+                    // A reply fault recovers after its window, but jitter, which can leave
+                    // whole stretches untouched, within it.
+                    && !(acts_on_replies(&entry.fault)
+                        && !matches!(entry.fault, Fault::Jitter { .. })
+                        && seq < entry.end_seq)
                 {
                     entry.recovered_seq = Some(seq);
                     entry.record.recovered_at_s = Some(t_s);
