@@ -609,9 +609,18 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         // On the plant's side of the link, a reply that arrived is held back, dropped, altered,
         // swapped or repeated as the schedule says, exactly as the emulation does in simulated
         // time.
-        let fate = fate
-            .or_else(|| self.plant_fate(arrived, seq, t_s))
-            .unwrap_or(Fate::Arrives(arrived, Extra::None));
+        let fate = match fate.or_else(|| self.plant_fate(arrived, seq, t_s)) {
+            // Held back past its deadline, it reaches a plant that stopped waiting: read, and
+            // acting, at the next period's start, as a reply that came that late would.
+            Some(Fate::Arrives(due, x))
+                if due > arrived
+                    && due.period == seq
+                    && due.fraction > self.deadline_fraction() =>
+            {
+                Fate::Arrives(Due::start_of(seq + 1), x)
+            }
+            f => f.unwrap_or(Fate::Arrives(arrived, Extra::None)),
+        };
         let before = (self.arrivals.duplicates, self.arrivals.out_of_order);
         let delivered = match self.emulation.as_mut() {
             Some(e) => e.deliver(fate, &cmd, &mut self.arrivals),
@@ -625,9 +634,9 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             }
             Fate::Arrives(due, _) => {
                 // Held back by the plant past its deadline, in real time: as late as a reply
-                // that came that late (a slow controller, not a lost one).
-                let deadline = self.deadline_ns as f64 / self.cfg.period_ns as f64;
-                if self.plant_side.is_some() && (due.period > seq || due.fraction > deadline) {
+                // that came that late (a slow controller, not a lost one). One the plant did
+                // not hold back was answered, however late the plant itself woke.
+                if self.plant_side.is_some() && due > arrived && due.period > seq {
                     self.lp.late_replies += 1;
                     self.trace.set(FLAG_LATE_REPLY);
                     self.miss(true);
@@ -666,6 +675,11 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
 
     /// What the plant's side of the link does to this period's reply (None when it does not
     /// carry out the faults).
+    /// The reply deadline as a fraction of the period.
+    fn deadline_fraction(&self) -> f64 {
+        self.deadline_ns as f64 / self.cfg.period_ns as f64
+    }
+
     fn plant_fate(&mut self, arrived: Due, seq: u64, t_s: f64) -> Option<Fate> {
         self.plant_side.as_ref()?;
         let m = self.period_faults.reply;
