@@ -26,6 +26,8 @@ pub struct LoopSpec {
     pub rt: bool,
     /// `--scope --scope-port P`: the live viewer beside the run.
     pub scope_port: Option<u16>,
+    /// `--transport udp`: the controller over UDP on loopback.
+    pub udp: bool,
 }
 
 /// What one run gave: its report and the merged histograms of its interval log.
@@ -54,6 +56,9 @@ pub fn run(bins: &Bins, spec: &LoopSpec, duration_s: f64, dir: &Path) -> Result<
     }
     if spec.rt {
         cmd.args(["--rt", "--dma-latency"]);
+    }
+    if spec.udp {
+        cmd.args(["--transport", "udp"]);
     }
     if let Some(port) = spec.scope_port {
         cmd.args(["--scope", "--scope-port", &port.to_string()]);

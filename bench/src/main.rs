@@ -29,6 +29,7 @@ mod round_trip;
 mod socket;
 mod step_cost;
 mod throughput;
+mod udp;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};

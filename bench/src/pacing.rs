@@ -236,6 +236,7 @@ pub fn measure(
                 waiting: rate.waiting,
                 rt: false,
                 scope_port: None,
+                udp: false,
             };
             let dir = work.join(format!("pacing-{}-{}", rate.period_us, rate.waiting));
             let run = loop_runs::run(bins, &spec, seconds, &dir)?;

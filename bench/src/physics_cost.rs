@@ -127,6 +127,7 @@ pub fn measure(bins: &Bins, rounds: usize, seconds: f64, work: &Path) -> Result<
                 waiting: "hybrid",
                 rt: true,
                 scope_port,
+                udp: false,
             };
             let dir = work.join(format!("physics-{}", name.replace(' ', "-")));
             let watching = match (scope_port, browser_bin) {

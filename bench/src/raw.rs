@@ -6,6 +6,7 @@ use crate::bins::{Bins, Child};
 use crate::harness::{self, Counts, Pace, PingEnd};
 use crate::pingpong::{IoxPing, IoxPong};
 use crate::socket::{UdsPing, UdsPong};
+use crate::udp::{UdpPing, UdpPong};
 use anyhow::{anyhow, bail, Context, Result};
 use hdrhistogram::Histogram;
 use maglev_shared::contract::RunId;
@@ -24,6 +25,7 @@ pub const PONG_CORE: usize = 1;
 pub enum Transport {
     Iox,
     Uds,
+    Udp,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -47,6 +49,9 @@ pub struct PongArgs {
     pub run_id: Option<String>,
     #[arg(long)]
     pub socket: Option<PathBuf>,
+    /// UDP: the ping's address.
+    #[arg(long)]
+    pub peer: Option<std::net::SocketAddr>,
     #[arg(long, default_value_t = PONG_CORE)]
     pub core: usize,
     /// The pong's own watchdog: exit after this long whatever happens (s).
@@ -74,6 +79,11 @@ pub fn pong_main(a: &PongArgs) -> Result<()> {
             let mut p = UdsPong::connect(path, a.wait == PongWait::Busy)?;
             harness::pong_loop(&mut p, max_ns)
         }
+        Transport::Udp => {
+            let peer = a.peer.context("--peer")?;
+            let mut p = UdpPong::connect(peer, a.wait == PongWait::Busy)?;
+            harness::pong_loop(&mut p, max_ns)
+        }
     }
 }
 
@@ -94,6 +104,7 @@ fn pong_command(bins: &Bins, spec: &RawSpec, max_s: u64) -> Command {
         .arg(match spec.transport {
             Transport::Iox => "iox",
             Transport::Uds => "uds",
+            Transport::Udp => "udp",
         })
         .arg("--wait")
         .arg(match spec.wait {
@@ -194,6 +205,13 @@ fn measure_pinned(
             };
             let _ = std::fs::remove_file(&path);
             let mut ping = UdsPing::new(stream)?;
+            drive(&mut ping, &mut child, spec, duration, hist)
+        }
+        Transport::Udp => {
+            let mut ping = UdpPing::bind()?;
+            let mut cmd = pong_command(bins, spec, max_s);
+            cmd.arg("--peer").arg(ping.local_addr()?.to_string());
+            let mut child = Child::spawn(&mut cmd, "maglev-bench pong")?;
             drive(&mut ping, &mut child, spec, duration, hist)
         }
     }

@@ -40,7 +40,7 @@ pub fn variants() -> Vec<Variant> {
         period_ns: PERIOD_US * 1000,
         waiting: WAITING,
     };
-    let lp = |physics, event| {
+    let lp = |physics, event, udp| {
         Kind::Loop(LoopSpec {
             physics,
             event,
@@ -48,6 +48,7 @@ pub fn variants() -> Vec<Variant> {
             waiting: "hybrid",
             rt: false,
             scope_port: None,
+            udp,
         })
     };
     let rw = |transport, wait, pace| {
@@ -63,19 +64,19 @@ pub fn variants() -> Vec<Variant> {
         Variant {
             name: "loop_physics_off",
             what: "loop, physics off, controller busy-polls",
-            kind: lp(false, false),
+            kind: lp(false, false, false),
             share: 1.0,
         },
         Variant {
             name: "loop_physics_on",
             what: "loop, physics on (MG-2, 80 spans, 20 modes)",
-            kind: lp(true, false),
+            kind: lp(true, false, false),
             share: 1.0,
         },
         Variant {
             name: "loop_event",
             what: "loop, physics off, controller on wake event",
-            kind: lp(false, true),
+            kind: lp(false, true, false),
             share: 1.0,
         },
         Variant {
@@ -100,6 +101,18 @@ pub fn variants() -> Vec<Variant> {
             name: "uds_blocking",
             what: "UNIX socket, pong blocking read",
             kind: rw(Uds, Blocking, paced),
+            share: 1.0,
+        },
+        Variant {
+            name: "loop_udp",
+            what: "loop over UDP on loopback, physics off, controller busy-polls",
+            kind: lp(false, false, true),
+            share: 1.0,
+        },
+        Variant {
+            name: "udp_busy",
+            what: "raw UDP on loopback (the contract's datagrams), pong non-blocking spin",
+            kind: rw(Udp, Busy, paced),
             share: 1.0,
         },
         Variant {
@@ -254,9 +267,13 @@ impl RoundTrips {
     pub fn ratios(&self) -> Vec<(&'static str, f64, Vec<f64>)> {
         let p50: fn(&Pcts) -> u64 = |p| p.p50;
         let p99: fn(&Pcts) -> u64 = |p| p.p99;
-        let defs: [RatioDef; 10] = [
+        let defs: [RatioDef; 14] = [
             ("loop_vs_raw_p50", "loop_physics_off", "iox_busy", p50),
             ("loop_vs_raw_p99", "loop_physics_off", "iox_busy", p99),
+            ("loop_udp_vs_raw_udp_p50", "loop_udp", "udp_busy", p50),
+            ("loop_udp_vs_raw_udp_p99", "loop_udp", "udp_busy", p99),
+            ("udp_vs_raw_p50", "udp_busy", "iox_busy", p50),
+            ("udp_vs_raw_p99", "udp_busy", "iox_busy", p99),
             ("socket_vs_raw_p50", "uds_busy", "iox_busy", p50),
             ("socket_vs_raw_p99", "uds_busy", "iox_busy", p99),
             (

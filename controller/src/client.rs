@@ -9,7 +9,7 @@ use maglev_shared::clock::{monotonic_ns, sleep_until_ns, spin_until_ns};
 use maglev_shared::contract::{
     Channel, Hello, Refusal, RunId, Welcome, ADMITTED, HANDSHAKE_MAGIC, HELLO, READY, SHUTDOWN_SEQ,
 };
-use maglev_shared::faults::{ControllerFaults, FaultDirective, Swap};
+use maglev_shared::faults::{ControllerFaults, FaultDirective, Misbehaviour, Swap};
 use maglev_shared::ipc::{self, IpcError, IpcNode, PeerId, Service};
 use maglev_shared::layout::LAYOUT_HASH;
 use maglev_shared::messages::{Command, ControllerSetup, StateSample};
@@ -67,9 +67,18 @@ impl Pacer {
     }
 }
 
+/// Where the plant is.
+#[derive(Debug, Clone)]
+pub enum PlantAt {
+    /// Its run's iceoryx2 services, on this machine.
+    Run(RunId),
+    /// Its UDP listen address ([`crate::udp_client`]).
+    Udp(std::net::SocketAddr),
+}
+
 #[derive(Debug, Clone)]
 pub struct ClientConfig {
-    pub run: RunId,
+    pub plant: PlantAt,
     pub wait: Wait,
     /// This process runs SCHED_FIFO (chooses [`Wait::Paced`]'s default margin).
     pub realtime: bool,
@@ -78,7 +87,7 @@ pub struct ClientConfig {
     /// While no sample comes for this long, check that the plant's node is still there.
     pub silence: Duration,
     /// The plant's pid, when the plant started this controller: a Welcome from any other
-    /// process is ignored (closes the race for the very first message).
+    /// process is ignored (closes the race for the very first message). Over iceoryx2 only.
     pub plant_pid: Option<u32>,
     /// Called with each command just before it is sent, its stamps set: a controller built on
     /// this client may instrument or alter it (the tests' deliberately slow or lying ones do).
@@ -104,6 +113,17 @@ pub enum Outcome {
 pub enum ClientError {
     #[error(transparent)]
     Ipc(#[from] IpcError),
+    #[error("UDP link to the plant at {addr}: {source}")]
+    Udp {
+        addr: std::net::SocketAddr,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("no plant answered at {addr} within {waited_s} s (is `maglev-plant run --controller udp --listen {addr}` running, and the address reachable?)")]
+    NoUdpAnswer {
+        addr: std::net::SocketAddr,
+        waited_s: f64,
+    },
     #[error("no plant serves run {run} (waited {waited_s} s)")]
     NoPlant {
         run: String,
@@ -119,9 +139,16 @@ pub enum ClientError {
     Setup(#[source] LawError),
 }
 
-/// Attaches to the run and serves it until the plant ends it.
+/// Attaches to the plant and serves it until the plant ends the run. `S` is the iceoryx2
+/// service type of a plant on this machine (unused over UDP).
 pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
-    let run = &cfg.run;
+    match &cfg.plant {
+        PlantAt::Run(run) => run_shm::<S>(cfg, run),
+        PlantAt::Udp(addr) => crate::udp_client::run(cfg, *addr),
+    }
+}
+
+fn run_shm<S: Service>(cfg: &ClientConfig, run: &RunId) -> Result<Outcome, ClientError> {
     // Before the node, so it drops after it and every port: the last one out cleans up.
     let _leftovers = ipc::Leftovers::<S>::new(run);
     let node = ipc::node::<S>(run, "maglev-controller")?;
@@ -129,11 +156,11 @@ pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
 
     // Handshake on the fixed-layout channels.
     let hello_pub = ipc::publisher(
-        &retry_open::<S, Hello>(&node, cfg, Channel::Hello, deadline)?,
+        &retry_open::<S, Hello>(&node, run, cfg, Channel::Hello, deadline)?,
         Channel::Hello,
     )?;
     let welcome_sub = ipc::subscriber(
-        &retry_open::<S, Welcome>(&node, cfg, Channel::Welcome, deadline)?,
+        &retry_open::<S, Welcome>(&node, run, cfg, Channel::Welcome, deadline)?,
         Channel::Welcome,
     )?;
     // The Welcome addressed to this process, from the plant (its node is then the only one
@@ -215,28 +242,32 @@ pub fn run<S: Service>(cfg: &ClientConfig) -> Result<Outcome, ClientError> {
         std::thread::sleep(Duration::from_micros(200));
     };
     let mut law = ControlLaw::new(&setup).map_err(ClientError::Setup)?;
+    let mut port = ShmPort {
+        ports,
+        plant,
+        run: run.clone(),
+    };
     let outcome = serve(
         cfg,
-        &ports,
-        &plant,
+        &mut port,
         &mut law,
         &mut ControllerFaults::default(),
         &mut foreign,
     );
     foreign.say();
-    Ok(outcome?)
+    outcome
 }
 
 /// Messages from nodes other than the plant that welcomed this controller: ignored, counted.
 #[derive(Debug, Default)]
-struct Foreign {
-    setups: u64,
-    samples: u64,
-    directives: u64,
+pub(crate) struct Foreign {
+    pub setups: u64,
+    pub samples: u64,
+    pub directives: u64,
 }
 
 impl Foreign {
-    fn say(&self) {
+    pub(crate) fn say(&self) {
         if self.setups + self.samples + self.directives > 0 {
             eprintln!(
                 "maglev-controller: ignored messages from processes other than the plant: {} setup(s), {} sample(s), {} fault directive(s)",
@@ -249,16 +280,17 @@ impl Foreign {
 /// Opens a channel, retrying until `deadline` while the plant is still creating it.
 fn retry_open<S: Service, T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     node: &IpcNode<S>,
+    run: &RunId,
     cfg: &ClientConfig,
     channel: Channel,
     deadline: u64,
 ) -> Result<ipc::PubSubFactory<S, T>, ClientError> {
     loop {
-        match ipc::open_pubsub::<S, T>(node, &cfg.run, channel) {
+        match ipc::open_pubsub::<S, T>(node, run, channel) {
             Ok(f) => return Ok(f),
             Err(source) if monotonic_ns() > deadline || rt::stop_requested() => {
                 return Err(ClientError::NoPlant {
-                    run: cfg.run.to_string(),
+                    run: run.to_string(),
                     waited_s: cfg.connect_timeout.as_secs_f64(),
                     source,
                 })
@@ -268,21 +300,105 @@ fn retry_open<S: Service, T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     }
 }
 
-/// The fault schedule the plant sent, read from the `control` channel (from the plant only).
-fn poll_faults<S: Service>(
-    faults: &mut ControllerFaults,
-    control: &ipc::Sub<S, FaultDirective>,
-    plant: &PeerId,
-    foreign: &mut Foreign,
-) -> Result<(), IpcError> {
-    while let Some(d) = ipc::receive(control, Channel::Control)? {
-        if d.sender == *plant {
-            faults.add(d.value);
-        } else {
-            foreign.directives += 1;
+/// The controller's end of a link to the plant, as the serving loop uses it: over iceoryx2
+/// ([`ShmPort`]) or over UDP ([`crate::udp_client::UdpPort`]).
+pub(crate) trait PlantPort {
+    /// Hands the newest sample from the plant to `f` (in place where the link allows), if one
+    /// waits; messages from anyone else are counted in `foreign`.
+    fn next_sample<R>(
+        &mut self,
+        foreign: &mut Foreign,
+        f: impl FnOnce(&StateSample) -> R,
+    ) -> Result<Option<R>, ClientError>;
+    /// Sends a command to the plant.
+    fn send(&mut self, cmd: &Command) -> Result<(), ClientError>;
+    /// Adds the fault directives the plant sent since the last call.
+    fn poll_faults(
+        &mut self,
+        faults: &mut ControllerFaults,
+        foreign: &mut Foreign,
+    ) -> Result<(), ClientError>;
+    /// With `--wait event`: sleeps up to `ns` or until the plant says a sample waits.
+    fn wait_event(&mut self, ns: u64);
+    /// Called after a silence: whether the plant is gone.
+    fn plant_gone(&self) -> bool;
+}
+
+/// The controller's channels over iceoryx2.
+struct Ports<S: Service> {
+    state: ipc::Sub<S, StateSample>,
+    command: ipc::Pub<S, Command>,
+    control: ipc::Sub<S, FaultDirective>,
+    wake: Option<ipc::WakeListener<S>>,
+}
+
+/// The plant over iceoryx2: its channels, and the node that welcomed this controller (the only
+/// one obeyed).
+struct ShmPort<S: Service> {
+    ports: Ports<S>,
+    plant: PeerId,
+    run: RunId,
+}
+
+impl<S: Service> PlantPort for ShmPort<S> {
+    #[inline]
+    fn next_sample<R>(
+        &mut self,
+        foreign: &mut Foreign,
+        f: impl FnOnce(&StateSample) -> R,
+    ) -> Result<Option<R>, ClientError> {
+        let sample = self
+            .ports
+            .state
+            .receive()
+            .map_err(|source| IpcError::Receive {
+                channel: Channel::State,
+                source,
+            })?;
+        Ok(match sample {
+            Some(s) if ipc::sender(&s) != self.plant => {
+                foreign.samples += 1;
+                None
+            }
+            // Read in place, in shared memory; released when `f` is done.
+            Some(s) => Some(f(&s)),
+            None => None,
+        })
+    }
+
+    #[inline]
+    fn send(&mut self, cmd: &Command) -> Result<(), ClientError> {
+        Ok(ipc::send(&self.ports.command, Channel::Command, *cmd)?)
+    }
+
+    fn poll_faults(
+        &mut self,
+        faults: &mut ControllerFaults,
+        foreign: &mut Foreign,
+    ) -> Result<(), ClientError> {
+        while let Some(d) = ipc::receive(&self.ports.control, Channel::Control)? {
+            if d.sender == self.plant {
+                faults.add(d.value);
+            } else {
+                foreign.directives += 1;
+            }
+        }
+        Ok(())
+    }
+
+    fn wait_event(&mut self, ns: u64) {
+        if let Some(l) = &self.ports.wake {
+            let _ = l.timed_wait(|_| {}, Duration::from_nanos(ns));
         }
     }
-    Ok(())
+
+    fn plant_gone(&self) -> bool {
+        // Its own node: onlookers such as a viewer are nodes of the run too.
+        matches!(
+            ipc::node_alive::<S>(&self.run, &self.plant),
+            Ok(Some(false) | None)
+        )
+    }
 }
 
 /// Replies a delay directive holds back, each sent when due: a transport delay, so the
@@ -301,14 +417,14 @@ impl InFlight {
     }
 
     /// Sends every reply due by now.
-    fn send_due<S: Service>(&mut self, port: &ipc::Pub<S, Command>) -> Result<(), IpcError> {
+    fn send_due(&mut self, port: &mut impl PlantPort) -> Result<(), ClientError> {
         while let Some(&(due, mut cmd)) = self.replies.first() {
             if monotonic_ns() < due {
                 break;
             }
             self.replies.remove(0);
             cmd.sent_ns = monotonic_ns();
-            ipc::send(port, Channel::Command, cmd)?;
+            port.send(&cmd)?;
         }
         Ok(())
     }
@@ -316,13 +432,6 @@ impl InFlight {
     fn next_due(&self) -> Option<u64> {
         self.replies.first().map(|(d, _)| *d)
     }
-}
-
-struct Ports<S: Service> {
-    state: ipc::Sub<S, StateSample>,
-    command: ipc::Pub<S, Command>,
-    control: ipc::Sub<S, FaultDirective>,
-    wake: Option<ipc::WakeListener<S>>,
 }
 
 /// Waits `ns` from `from_ns`: sleeps the long part, spins the last 200 µs.
@@ -336,15 +445,22 @@ fn wait_from(from_ns: u64, ns: u64) {
     spin_until_ns(until);
 }
 
+/// What a sample asked of the loop, read while the sample is in hand.
+struct Read {
+    seq: u64,
+    next_ns: u64,
+    received: u64,
+    m: Misbehaviour,
+}
+
 /// The loop: each sample in, one command out (unless a fault directive says otherwise).
-fn serve<S: Service>(
+pub(crate) fn serve(
     cfg: &ClientConfig,
-    ports: &Ports<S>,
-    plant: &PeerId,
+    port: &mut impl PlantPort,
     law: &mut ControlLaw,
     faults: &mut ControllerFaults,
     foreign: &mut Foreign,
-) -> Result<Outcome, IpcError> {
+) -> Result<Outcome, ClientError> {
     let silence_ns = cfg.silence.as_nanos() as u64;
     let period_ns = (law.period_s() * 1e9) as u64;
     let mut pacer = match cfg.wait {
@@ -362,50 +478,62 @@ fn serve<S: Service>(
     let mut in_flight = InFlight::default();
     let mut last_sent: Option<Command> = None;
     let mut held: Option<Command> = None;
-    poll_faults(faults, &ports.control, plant, foreign)?;
+    port.poll_faults(faults, foreign)?;
     while !rt::stop_requested() {
-        in_flight.send_due(&ports.command)?;
-        match ports.state.receive().map_err(|source| IpcError::Receive {
-            channel: Channel::State,
-            source,
-        })? {
-            Some(sample) if ipc::sender(&sample) != *plant => {
-                foreign.samples += 1;
+        in_flight.send_due(port)?;
+        let read = port.next_sample(foreign, |sample| {
+            let received = monotonic_ns();
+            let m = if sample.seq == SHUTDOWN_SEQ {
+                Misbehaviour::default()
+            } else {
+                faults.for_sample(sample.seq)
+            };
+            // A stall reads nothing of the sample: it stops answering for the whole duration.
+            if sample.seq != SHUTDOWN_SEQ && m.stall_ns == 0 {
+                law.update(sample, &mut cmd);
             }
-            Some(sample) => {
-                let received = monotonic_ns();
-                if sample.seq == SHUTDOWN_SEQ {
+            Read {
+                seq: sample.seq,
+                next_ns: sample.next_ns,
+                received,
+                m,
+            }
+        })?;
+        match read {
+            Some(r) => {
+                let Read {
+                    seq,
+                    next_ns,
+                    received,
+                    m,
+                } = r;
+                if seq == SHUTDOWN_SEQ {
                     return Ok(Outcome::Ended);
                 }
                 last_seen = received;
                 if let Some(p) = pacer.as_mut() {
-                    p.next_ns = sample.next_ns;
+                    p.next_ns = next_ns;
                 }
-                let m = faults.for_sample(sample.seq);
                 if m.stall_ns > 0 {
-                    // A stall: stop answering (and reading) for the whole duration.
-                    drop(sample);
                     wait_from(received, m.stall_ns);
                     last_seen = monotonic_ns();
                     continue;
                 }
-                law.update(&sample, &mut cmd);
                 if m.overrun_ns > 0 {
                     // The compute stretched: busy, reading nothing, until it is done.
                     spin_until_ns(monotonic_ns() + m.overrun_ns);
                 }
                 if m.corrupt {
-                    let bad = if sample.seq % 2 == 0 { f64::NAN } else { 1.0e6 };
+                    let bad = if seq % 2 == 0 { f64::NAN } else { 1.0e6 };
                     cmd.voltage_v[..cmd.magnets as usize].fill(bad);
                 }
-                drop(sample);
                 if m.drop {
                     continue;
                 }
                 cmd.received_ns = received;
                 if m.delay_ns > 0 {
                     in_flight.hold(received + m.delay_ns, cmd);
-                    in_flight.send_due(&ports.command)?;
+                    in_flight.send_due(port)?;
                     continue;
                 }
                 if m.swap == Swap::First {
@@ -423,47 +551,40 @@ fn serve<S: Service>(
                     (true, None) => continue,
                     (false, _) => cmd,
                 };
-                ipc::send(&ports.command, Channel::Command, out)?;
+                port.send(&out)?;
                 last_sent = Some(out);
                 if let Some(mut h) = held.take() {
                     h.sent_ns = monotonic_ns();
-                    ipc::send(&ports.command, Channel::Command, h)?;
+                    port.send(&h)?;
                     last_sent = Some(h);
                 }
                 if m.insert {
-                    ipc::send(&ports.command, Channel::Command, cmd.stale())?;
+                    port.send(&cmd.stale())?;
                 }
             }
             None => {
-                match &ports.wake {
-                    // Sleeping on the event, but never past a reply in flight.
-                    Some(l) => {
-                        let wait = in_flight
-                            .next_due()
-                            .map_or(50_000_000, |d| d.saturating_sub(monotonic_ns()))
-                            .min(50_000_000);
-                        if wait > 0 {
-                            let _ = l.timed_wait(|_| {}, Duration::from_nanos(wait));
-                        }
+                if cfg.wait == Wait::Event {
+                    // Sleeping on the plant's word, but never past a reply in flight.
+                    let wait = in_flight
+                        .next_due()
+                        .map_or(50_000_000, |d| d.saturating_sub(monotonic_ns()))
+                        .min(50_000_000);
+                    if wait > 0 {
+                        port.wait_event(wait);
                     }
-                    None => {
-                        match pacer.and_then(|p| p.wake_at(monotonic_ns(), in_flight.next_due())) {
-                            Some(t) => sleep_until_ns(t),
-                            None => std::hint::spin_loop(),
-                        }
+                } else {
+                    match pacer.and_then(|p| p.wake_at(monotonic_ns(), in_flight.next_due())) {
+                        Some(t) => sleep_until_ns(t),
+                        None => std::hint::spin_loop(),
                     }
                 }
                 let now = monotonic_ns();
                 if now > last_seen + silence_ns {
-                    // Quiet for a while: is the plant still there? (Its own node: onlookers
-                    // such as a viewer are nodes of the run too.)
-                    if matches!(
-                        ipc::node_alive::<S>(&cfg.run, plant),
-                        Ok(Some(false) | None)
-                    ) {
+                    // Quiet for a while: is the plant still there?
+                    if port.plant_gone() {
                         return Ok(Outcome::PlantGone);
                     }
-                    poll_faults(faults, &ports.control, plant, foreign)?;
+                    port.poll_faults(faults, foreign)?;
                     last_seen = now;
                 }
             }

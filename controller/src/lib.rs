@@ -40,6 +40,7 @@ pub mod pi;
 pub mod riccati;
 pub mod sampled;
 pub mod stability;
+pub mod udp_client;
 pub mod worst_jitter;
 
 pub use law::{ControlLaw, LawError, LQR_STATE_WEIGHT};

@@ -7,7 +7,7 @@ macro_rules! eprintln { ($($t:tt)*) => { maglev_shared::lossy_eprintln!($($t)*) 
 
 use anyhow::{bail, Result};
 use clap::{Parser, ValueEnum};
-use maglev_controller::client::{self, ClientConfig, Outcome};
+use maglev_controller::client::{self, ClientConfig, Outcome, PlantAt};
 use maglev_shared::contract::{Refusal, RunId};
 use maglev_shared::ipc::Ipc;
 use maglev_shared::rt::{self, RtOutcome};
@@ -37,9 +37,14 @@ enum Wait {
         force, and exits when the plant ends the run or disappears."
 )]
 struct Cli {
-    /// The plant's run id.
-    #[arg(long)]
-    run_id: String,
+    /// The plant's run id (a plant on this machine, over iceoryx2).
+    #[arg(long, required_unless_present = "udp", conflicts_with = "udp")]
+    run_id: Option<String>,
+    /// Reach the plant over UDP at this address instead (`maglev-plant run --controller udp
+    /// --listen ADDR:PORT`; docs/PROTOCOL.md, "Over UDP"). Exits when the plant has been
+    /// silent for --silence-s.
+    #[arg(long, value_name = "ADDR:PORT")]
+    udp: Option<std::net::SocketAddr>,
     /// Pin to this core.
     #[arg(long)]
     core: Option<usize>,
@@ -66,9 +71,19 @@ struct Cli {
     /// controller); without it, the plant that welcomes this controller first.
     #[arg(long)]
     plant_pid: Option<u32>,
-    /// Exit if no sample arrives for this long while the plant's node is gone (s).
+    /// Send zero stamps (`received_ns`, `sent_ns`): for a controller on another host, whose
+    /// clock is not the plant's (the plant then records the round trip only).
+    #[arg(long)]
+    no_stamps: bool,
+    /// Exit if no sample arrives for this long while the plant's node is gone (s); over UDP,
+    /// if none arrives for this long.
     #[arg(long, default_value = "1", value_parser = maglev_shared::units::parse_seconds)]
     silence_s: Duration,
+}
+
+/// The stamps of a controller whose clock is not the plant's: none.
+fn zero_stamps(c: &mut maglev_shared::messages::Command) {
+    (c.received_ns, c.sent_ns) = (0, 0);
 }
 
 /// Exit codes: 0 run ended, 1 error, 3 refused by the plant.
@@ -91,7 +106,11 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> Result<ExitCode> {
-    let run = RunId::new(&cli.run_id)?;
+    let plant = match (&cli.run_id, cli.udp) {
+        (_, Some(addr)) => PlantAt::Udp(addr),
+        (Some(id), None) => PlantAt::Run(RunId::new(id)?),
+        (None, None) => bail!("give --run-id ID or --udp ADDR:PORT"),
+    };
     let mut rt_outcome = RtOutcome::default();
     if let Some(core) = cli.core {
         let online = rt::online_cores();
@@ -112,7 +131,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         eprintln!("maglev-controller: {r}");
     }
     let cfg = ClientConfig {
-        run: run.clone(),
+        plant: plant.clone(),
         wait: match cli.wait {
             Wait::Spin => client::Wait::Spin,
             Wait::Event => client::Wait::Event,
@@ -121,7 +140,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             },
         },
         realtime: rt_outcome.sched_fifo,
-        before_send: None,
+        before_send: cli
+            .no_stamps
+            .then_some(zero_stamps as fn(&mut maglev_shared::messages::Command)),
         connect_timeout: cli.connect_timeout_s,
         silence: cli.silence_s,
         plant_pid: cli.plant_pid,
@@ -129,7 +150,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
     match client::run::<Ipc>(&cfg)? {
         Outcome::Ended => Ok(ExitCode::SUCCESS),
         Outcome::PlantGone => {
-            eprintln!("maglev-controller: the plant of run {run} is gone; exiting");
+            let plant = match &plant {
+                PlantAt::Run(run) => format!("the plant of run {run} is gone"),
+                PlantAt::Udp(a) => {
+                    format!("the plant at {a} has been silent for {:?}", cli.silence_s)
+                }
+            };
+            eprintln!("maglev-controller: {plant}; exiting");
             Ok(ExitCode::SUCCESS)
         }
         Outcome::Refused {

@@ -1,10 +1,14 @@
 #!/usr/bin/env python3
 """A complete maglev controller in Python, written from docs/PROTOCOL.md alone: the handshake,
 the setup, the documented law of both models (paper PI, EMS state feedback, the lateral and yaw
-law with the guideway fit), and the shutdown. Needs `pip install iceoryx2==0.10.0`.
+law with the guideway fit), and the shutdown, over iceoryx2 or over UDP. Over iceoryx2 it needs
+`pip install iceoryx2==0.10.0`; over UDP nothing but the standard library.
 
     maglev-plant run --controller external --run-id lab1 &
     python3 examples/python/controller.py --run-id lab1
+
+    maglev-plant run --controller udp --listen 127.0.0.1:47100 &
+    python3 examples/python/controller.py --udp 127.0.0.1:47100
 
 `--contract FILE` (the output of `maglev-plant contract --json`) checks every layout below
 against the plant's before attaching, and takes the layout hash from it.
@@ -14,17 +18,21 @@ import argparse
 import ctypes as C
 import json
 import os
+import socket
+import struct
 import sys
 import time
 
-import iceoryx2 as iox2
-
 PROTOCOL_VERSION = 4
-LAYOUT_HASH = 0xB3406E47149876C5
+LAYOUT_HASH = 0x7C89C8E07B714483
 MAX_MAGNETS = 32
 HANDSHAKE_MAGIC = int.from_bytes(b"MAGLEVH1", "little")
 HELLO, READY, ADMITTED = 0, 1, 1
 SHUTDOWN_SEQ = 2**64 - 1
+DATAGRAM_MAGIC = int.from_bytes(b"MGLV", "little")
+UDP_HELLO, UDP_WELCOME, UDP_SETUP, UDP_STATE, UDP_COMMAND, UDP_DIRECTIVE = range(1, 7)
+MAX_DATAGRAM = 1400
+HEADER = struct.Struct("<IIQHHI")   # DatagramHeader: magic, protocol, layout_hash, kind, count, length
 LAW_PAPER_PI, LAW_EMS = 0, 1
 LATERAL_ABSOLUTE = 1
 MIN_GAP_M = 1e-4
@@ -60,7 +68,10 @@ ControllerSetup = message("ControllerSetup", [
         "lateral_gain_n_per_m", "lateral_rate_gain_n_s_per_m", "yaw_scale_m", "yaw_gain",
         "yaw_rate_gain", "gap_y0_m")] + [("offset_m", F64 * MAX_MAGNETS), ("groups", U32),
                                          ("_reserved_groups", U32)])
-MESSAGES = [Hello, Welcome, MagnetSample, CarSample, StateSample, Command, ControllerSetup]
+DatagramHeader = message("DatagramHeader", [("magic", U32), ("protocol", U32), ("layout_hash", U64),
+                                            ("kind", C.c_uint16), ("count", C.c_uint16), ("length", U32)])
+MESSAGES = [Hello, Welcome, MagnetSample, CarSample, StateSample, Command, ControllerSetup,
+            DatagramHeader]
 
 
 def check_contract(path):
@@ -176,9 +187,119 @@ class Law:
         cmd.answers_seq = x.seq
 
 
+def wire_len(msg):
+    """The bytes of a message that travel over UDP: a sample's and a command's per-magnet
+    arrays are cut after entry `magnets`."""
+    if isinstance(msg, StateSample):
+        return StateSample.magnet.offset + C.sizeof(MagnetSample) * msg.magnets
+    if isinstance(msg, Command):
+        return Command.voltage_v.offset + C.sizeof(F64) * msg.magnets
+    return C.sizeof(msg)
+
+
+class UdpLink:
+    """docs/PROTOCOL.md, "Over UDP": a socket connected to the plant (the kernel drops anyone
+    else's datagrams), every datagram a header and one message."""
+
+    def __init__(self, addr, layout_hash):
+        host, _, port = addr.rpartition(":")
+        self.sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET,
+                                  socket.SOCK_DGRAM)
+        self.sock.connect((host.strip("[]"), int(port)))
+        self.hash, self.timeout = layout_hash, None
+
+    def send(self, kind, msg):
+        body = bytes(msg)[:wire_len(msg)]
+        try:
+            self.sock.send(HEADER.pack(DATAGRAM_MAGIC, PROTOCOL_VERSION, self.hash, kind, 0,
+                                       len(body)) + body)
+        except (BlockingIOError, ConnectionRefusedError):
+            pass                          # lost, as a datagram may be
+
+    def recv(self, timeout):
+        """(kind, count, body) of the next well-formed datagram, or None (timeout 0: no wait)."""
+        if timeout != self.timeout:       # a system call: only when it changes
+            self.sock.settimeout(timeout if timeout > 0 else 0.0)
+            self.timeout = timeout
+        try:
+            d = self.sock.recv(MAX_DATAGRAM + 1)
+        except (BlockingIOError, socket.timeout, ConnectionRefusedError):
+            return None
+        if len(d) < HEADER.size or len(d) > MAX_DATAGRAM:
+            return None
+        magic, protocol, layout_hash, kind, count, length = HEADER.unpack_from(d)
+        if (magic != DATAGRAM_MAGIC or protocol != PROTOCOL_VERSION or layout_hash != self.hash
+                or length != len(d) - HEADER.size):
+            return None
+        return kind, count, d[HEADER.size:]
+
+
+def parse(cls, body):
+    """A message from its (possibly cut) bytes; None if they are not one whole."""
+    if len(body) > C.sizeof(cls):
+        return None
+    m = cls.from_buffer_copy(body.ljust(C.sizeof(cls), b"\0"))
+    if hasattr(m, "magnets") and cls in (StateSample, Command) and (
+            m.magnets > MAX_MAGNETS or wire_len(m) != len(body)):
+        return None
+    return m
+
+
+def serve_udp(args, layout_hash):
+    link, me = UdpLink(args.udp, layout_hash), os.getpid()
+    deadline = time.monotonic() + args.connect_timeout_s
+    welcome = None
+    while welcome is None:                # Hello until the Welcome for this process
+        link.send(UDP_HELLO, Hello(HANDSHAKE_MAGIC, layout_hash, PROTOCOL_VERSION, HELLO, me))
+        got = link.recv(0.02)
+        if got and got[0] == UDP_WELCOME:
+            w = parse(Welcome, got[2])
+            if w and w.magic == HANDSHAKE_MAGIC and w.controller_pid == me:
+                welcome = w
+        if welcome is None and time.monotonic() > deadline:
+            sys.exit(f"py-controller: no plant answered at {args.udp}")
+    if welcome.accepted != ADMITTED:
+        print(f"py-controller: refused by the plant (code {welcome.accepted}; its layout "
+              f"{welcome.layout_hash:016x})", file=sys.stderr)
+        sys.exit(3)
+    setup = None
+    while setup is None:                  # "ready" until the setup (this example carries out
+        link.send(UDP_HELLO, Hello(HANDSHAKE_MAGIC, layout_hash, PROTOCOL_VERSION, READY, me))
+        got = link.recv(0.02)             # no fault directives, so it counts none)
+        if got and got[0] == UDP_SETUP:
+            setup = parse(ControllerSetup, got[2])
+        elif time.monotonic() > deadline:
+            sys.exit("py-controller: admitted but no setup came")
+
+    law, cmd, quiet_since = Law(setup), Command(), time.monotonic()
+    while True:
+        newest = None
+        while True:                       # the newest sample waiting, as over iceoryx2
+            got = link.recv(0)
+            if got is None:
+                break
+            if got[0] == UDP_STATE:
+                x = parse(StateSample, got[2])
+                if x is not None and (newest is None or newest.seq != SHUTDOWN_SEQ):
+                    newest = x
+        if newest is None:
+            if time.monotonic() - quiet_since > args.silence_s:
+                sys.exit(f"py-controller: no sample for {args.silence_s} s; the plant is gone")
+            continue
+        received = now_ns()
+        if newest.seq == SHUTDOWN_SEQ:
+            break
+        law.update(newest, cmd)
+        cmd.received_ns, cmd.sent_ns = received, now_ns()
+        link.send(UDP_COMMAND, cmd)
+        quiet_since = time.monotonic()
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--run-id", required=True)
+    how = ap.add_mutually_exclusive_group(required=True)
+    how.add_argument("--run-id", help="a plant on this machine, over iceoryx2")
+    how.add_argument("--udp", metavar="ADDR:PORT", help="a plant over UDP (no iceoryx2 needed)")
     ap.add_argument("--contract", help="maglev-plant contract --json output to check against")
     ap.add_argument("--plant-pid", type=int, help="obey only a plant with this pid")
     ap.add_argument("--connect-timeout-s", type=float, default=10.0)
@@ -189,6 +310,9 @@ def main():
     layout_hash = check_contract(args.contract) if args.contract else LAYOUT_HASH
     if args.core is not None:
         os.sched_setaffinity(0, {args.core})
+    if args.udp:
+        return serve_udp(args, layout_hash)
+    import iceoryx2 as iox2               # over iceoryx2 only: UDP needs none of it
 
     config = iox2.config.default()
     config.global_cfg.prefix = iox2.FileName.new(f"mglv_{args.run_id}_")

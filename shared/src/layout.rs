@@ -9,6 +9,7 @@ use crate::ipc::qos;
 use crate::messages::{CarSample, Command, ControllerSetup, MagnetSample, StateSample};
 use crate::params::MAX_MAGNETS;
 use crate::telemetry::{CarTelemetry, PeriodPhases, Telemetry};
+use crate::udp::DatagramHeader;
 use iceoryx2::prelude::ZeroCopySend;
 use serde::Serialize;
 use std::mem::{align_of, offset_of, size_of};
@@ -58,6 +59,22 @@ pub struct ServiceSpec {
     pub max_subscribers: usize,
 }
 
+/// One kind of datagram of the contract over UDP ([`crate::udp`]).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct DatagramSpec {
+    /// `UDP_HELLO`, …
+    pub kind: &'static str,
+    pub code: u16,
+    /// The message after the header (a layout's name).
+    pub payload: &'static str,
+    /// `plant → controller` or `controller → plant`.
+    pub direction: &'static str,
+    /// Bytes of the whole datagram with 4, 16 and `MAX_UDP_MAGNETS` magnets.
+    pub length_4: usize,
+    pub length_16: usize,
+    pub length_max: usize,
+}
+
 /// The whole contract as the plant sees it: what a client in any language needs to attach.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Contract {
@@ -71,7 +88,28 @@ pub struct Contract {
     pub services: Vec<ServiceSpec>,
     /// Named values that fields take (`HELLO`, `ADMITTED`, `LAW_EMS`, …).
     pub constants: Vec<(&'static str, u64)>,
+    /// Over UDP: one datagram per message, the header then the message.
+    pub datagrams: Vec<DatagramSpec>,
     pub layouts: Vec<Layout>,
+}
+
+fn datagrams() -> Vec<DatagramSpec> {
+    use crate::udp::{datagram_len, Kind, MAX_UDP_MAGNETS};
+    Kind::ALL
+        .iter()
+        .map(|&k| DatagramSpec {
+            kind: k.constant(),
+            code: k.code(),
+            payload: k.payload(),
+            direction: match k {
+                Kind::Hello | Kind::Command => "controller → plant",
+                _ => "plant → controller",
+            },
+            length_4: datagram_len(k, 4),
+            length_16: datagram_len(k, 16),
+            length_max: datagram_len(k, MAX_UDP_MAGNETS as u32),
+        })
+        .collect()
 }
 
 const fn fnv1a(words: &[u64]) -> u64 {
@@ -164,12 +202,20 @@ pub fn contract(run: &RunId) -> Contract {
             ("DIRECTIVE_INSERT", f::DIRECTIVE_INSERT.into()),
             ("DIRECTIVE_OVERRUN", f::DIRECTIVE_OVERRUN.into()),
             ("DIRECTIVE_PATTERN", f::DIRECTIVE_PATTERN.into()),
+            ("DATAGRAM_MAGIC", u64::from(crate::udp::DATAGRAM_MAGIC)),
+            ("MAX_DATAGRAM", crate::udp::MAX_DATAGRAM as u64),
+            ("MAX_UDP_MAGNETS", crate::udp::MAX_UDP_MAGNETS as u64),
             ("UNKNOWN_NS", t::UNKNOWN_NS),
             ("RUN_ATTACHING", t::RUN_ATTACHING.into()),
             ("RUN_RUNNING", t::RUN_RUNNING.into()),
             ("RUN_ENDED", t::RUN_ENDED.into()),
         ]
         .into_iter()
+        .chain(
+            crate::udp::Kind::ALL
+                .iter()
+                .map(|k| (k.constant(), u64::from(k.code()))),
+        )
         .chain(t::FLAGS.iter().map(|&(n, v)| (n, u64::from(v))))
         .chain(
             t::FAULT_KINDS
@@ -178,6 +224,7 @@ pub fn contract(run: &RunId) -> Contract {
                 .map(|(k, n)| (n, u64::from(t::fault_kind_bit(k).unwrap_or(0)))),
         )
         .collect(),
+        datagrams: datagrams(),
         layouts: layouts(),
     }
 }
@@ -340,6 +387,14 @@ messages! {
         pattern_bits: "pattern: bit i set if sample from_seq + i (repeating every pattern_len) is late by delay_max_ns, clear if not late",
         pattern_len: "pattern: its length (1–64)",
         _reserved: "0",
+    },
+    DatagramHeader {
+        magic: "`DATAGRAM_MAGIC`, b\"MGLV\" little-endian",
+        protocol: "the sender's protocol version",
+        layout_hash: "the sender's layout hash",
+        kind: "`UDP_HELLO` (1) … `UDP_DIRECTIVE` (6): the message that follows",
+        count: "`UDP_SETUP`: the directives sent before it (the controller asks again if it holds fewer); 0 otherwise",
+        length: "bytes of message after the header (a sample's and a command's per-magnet arrays cut after entry `magnets`)",
     },
     PeriodPhases {
         scheduled_ns: "the period's start on the plant's absolute schedule",

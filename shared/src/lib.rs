@@ -12,6 +12,7 @@
 //! - [`rt`]: core pinning and real-time scheduling requests;
 //! - [`report`]: what a run writes (`summary.json`, `report.json`);
 //! - [`telemetry`]: what a run publishes each period for onlookers, and its phase stamps;
+//! - [`udp`]: the same messages as fixed-layout datagrams, for a controller on a network;
 //! - [`units`]: checked conversions of the durations users type;
 //! - `docs`: for the tests, the figures docs/MODEL.md quotes from runs (hidden).
 //!
@@ -33,4 +34,5 @@ pub mod rng;
 pub mod rt;
 pub mod scenario;
 pub mod telemetry;
+pub mod udp;
 pub mod units;

@@ -155,11 +155,29 @@ pub struct LoopReport {
     /// under jitter): they act only if no newer command has.
     #[serde(default)]
     pub out_of_order_commands: u64,
-    /// Commands from any node but the admitted controller's: never applied, and never counted
-    /// against the controller (a rogue or careless process on the same run).
+    /// Commands from any node (over UDP: any address) but the admitted controller's: never
+    /// applied, and never counted against the controller (a rogue or careless process on the
+    /// same run, a spoofed source port).
     #[serde(default)]
     pub foreign_commands: u64,
-    /// The admitted controller's commands for a sample not yet published: discarded.
+    /// Over UDP: datagrams that were not a well-formed datagram of this contract (short, long,
+    /// another magic, layout hash or protocol, an unknown kind, a length that disagrees with
+    /// the header or the message's own count, a kind the plant never takes): dropped, never
+    /// obeyed. 0 over iceoryx2 (docs/PROTOCOL.md, "Over UDP").
+    #[serde(default)]
+    pub malformed_datagrams: u64,
+    /// Over UDP: datagrams the plant's socket would not take (its send buffer full): samples
+    /// the controller never got. 0 over iceoryx2.
+    #[serde(default)]
+    pub unsent_datagrams: u64,
+    /// Over UDP: the admitted controller's commands dropped unread because 16 more came from
+    /// its address before the loop read one (a flood from that address). 0 over iceoryx2.
+    #[serde(default)]
+    pub dropped_datagrams: u64,
+    /// `iceoryx2` or `udp`: how the controller was reached.
+    #[serde(default)]
+    pub transport: String,
+    /// The admitted commands for a sample not yet published: discarded.
     #[serde(default)]
     pub premature_commands: u64,
     /// Greetings the plant refused (wrong layout, not the process it started, another

@@ -337,6 +337,17 @@ pub enum ControllerArg {
     Spawn,
     /// Wait for a controller started by hand with the printed run id.
     External,
+    /// Wait for a controller over UDP on --listen (another machine, a board, or
+    /// `maglev-controller --udp ADDR:PORT`; docs/PROTOCOL.md, "Over UDP").
+    Udp,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TransportArg {
+    /// Zero-copy shared memory: a controller on this machine.
+    Iceoryx2,
+    /// Datagrams (docs/PROTOCOL.md, "Over UDP"): the plant starts its controller with `--udp`.
+    Udp,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -381,6 +392,15 @@ pub struct RunArgs {
     /// Who starts the controller.
     #[arg(long, value_enum, default_value_t = ControllerArg::Spawn)]
     pub controller: ControllerArg,
+    /// How the controller the plant starts is reached (`--controller udp` is always UDP).
+    #[arg(long, value_enum, default_value_t = TransportArg::Iceoryx2)]
+    pub transport: TransportArg,
+    /// With --controller udp (or --transport udp): the address and port to listen on.
+    /// Loopback unless another address is given (0.0.0.0 listens on every interface); port 0
+    /// takes a free one (printed). [default: 127.0.0.1:47100; with --transport udp
+    /// 127.0.0.1:0]
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub listen: Option<std::net::SocketAddr>,
     /// With --controller external: admit only the controller whose process has this pid; a
     /// Hello from any other process is refused (code 3). Without it the first process of this
     /// user to greet is admitted (docs/PROTOCOL.md, "What this does not stop").

@@ -76,7 +76,7 @@ fn main() {
     COMPUTE_NS.store(cli.compute_us * 1_000, Ordering::Relaxed);
     STAMPS.store(cli.stamps as u8, Ordering::Relaxed);
     let cfg = ClientConfig {
-        run: RunId::new(&cli.run_id).expect("a run id"),
+        plant: client::PlantAt::Run(RunId::new(&cli.run_id).expect("a run id")),
         wait: if rt.sched_fifo {
             client::Wait::Paced { margin_ns: None }
         } else {

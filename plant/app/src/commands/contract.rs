@@ -64,6 +64,36 @@ pub fn markdown(c: &Contract) -> String {
         t.row(vec![format!("`{name}`"), shown]);
     }
     s += &t.render();
+    s += &format!(
+        "\nOver UDP (`--controller udp`), one message per datagram: the 24-byte `DatagramHeader`, \
+         then the message's bytes as laid out below, the per-magnet arrays of `StateSample` and \
+         `Command` cut after entry `magnets`. No datagram is longer than `MAX_DATAGRAM` ({} B); \
+         a sample carries at most `MAX_UDP_MAGNETS` ({}) magnets over UDP.\n\n",
+        maglev_shared::udp::MAX_DATAGRAM,
+        maglev_shared::udp::MAX_UDP_MAGNETS
+    );
+    let mut t = Table::new(&[
+        "kind",
+        "code",
+        "message",
+        "direction",
+        "bytes (4 magnets)",
+        "bytes (16)",
+        "bytes (max)",
+    ])
+    .left_columns(&[0, 2, 3]);
+    for d in &c.datagrams {
+        t.row(vec![
+            format!("`{}`", d.kind),
+            d.code.to_string(),
+            format!("`{}`", d.payload),
+            d.direction.into(),
+            d.length_4.to_string(),
+            d.length_16.to_string(),
+            d.length_max.to_string(),
+        ]);
+    }
+    s += &t.render();
     for l in &c.layouts {
         s += &format!(
             "\n`{}` (type name `{}`, {} B, alignment {}):\n\n",

@@ -1,7 +1,8 @@
 //! `maglev-plant run`: flags → a [`RunConfig`], the loop, and its outputs.
 
 use crate::cli::{
-    ControllerArg, ControllerWaitArg, FaultSideArg, OnLossArg, PaceArg, RunArgs, WaitingArg,
+    ControllerArg, ControllerWaitArg, FaultSideArg, OnLossArg, PaceArg, RunArgs, TransportArg,
+    WaitingArg,
 };
 use crate::ending::{self, Ending};
 use crate::output::RunDir;
@@ -190,6 +191,13 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
     if args.admit_pid.is_some() && args.controller != ControllerArg::External {
         bail!("--admit-pid binds an external run to one controller: it needs --controller external (the plant admits only the controller it starts anyway)");
     }
+    let udp = args.controller == ControllerArg::Udp || args.transport == TransportArg::Udp;
+    if args.listen.is_some() && !udp {
+        bail!("--listen is where a controller over UDP is awaited: it needs --controller udp (or --transport udp)");
+    }
+    if args.transport == TransportArg::Udp && args.controller == ControllerArg::External {
+        bail!("--transport udp with a controller started by hand is --controller udp");
+    }
     if !args.no_pin {
         let online = maglev_shared::rt::online_cores();
         for (flag, core) in [
@@ -241,6 +249,12 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
             },
         },
         controller: controller_source(args, run_id),
+        udp: match (args.controller, args.transport) {
+            (ControllerArg::Udp, _) => Some(args.listen.unwrap_or(DEFAULT_LISTEN)),
+            // The plant's own controller on loopback, on any free port.
+            (_, TransportArg::Udp) => Some(args.listen.unwrap_or(SPAWNED_LISTEN)),
+            _ => None,
+        },
         admit_pid: args.admit_pid,
         notify: controller_wait(args) == ControllerWaitArg::Event
             || args.controller == ControllerArg::External,
@@ -274,6 +288,14 @@ fn config(args: &RunArgs, scenario: &Scenario, run_id: &RunId) -> Result<RunConf
 /// `kill` and `restart` act on a process: refused up front where they could not act, with
 /// the reason, instead of a run that reports them done or waits out its timeout.
 fn refuse_faults_that_cannot_act(args: &RunArgs, faults: &[Fault]) -> Result<()> {
+    if args.controller == ControllerArg::Udp
+        && args.fault_side == FaultSideArg::Plant
+        && faults.iter().any(|f| matches!(f, Fault::Stall { .. }))
+    {
+        bail!(
+            "--fault stall@… on the plant's side stops the controller's process (SIGSTOP), and              a controller over UDP may be on another machine: use --fault-side controller (the              controller stalls itself) or stall it from its side"
+        );
+    }
     let process = |f: &&Fault| matches!(f, Fault::Kill { .. } | Fault::Restart { .. });
     let Some(f) = faults.iter().find(process) else {
         return Ok(());
@@ -288,6 +310,11 @@ fn refuse_faults_that_cannot_act(args: &RunArgs, faults: &[Fault]) -> Result<()>
             "--fault {name}@… needs --pace realtime: in lockstep the plant waits for every \
              command, so a killed controller stops the run (after --lockstep-timeout-s) instead \
              of being survived by the backup law, and there is no wall-clock moment to restart it"
+        );
+    }
+    if args.controller == ControllerArg::Udp {
+        bail!(
+            "--fault {name}@… acts on the controller's process, and a controller over UDP              (--controller udp) may be on another machine or a board: the plant cannot signal              it. Kill or reset it from its side; the plant detects the silence (--lost-after)"
         );
     }
     if args.controller == ControllerArg::External
@@ -311,9 +338,23 @@ fn controller_wait(args: &RunArgs) -> ControllerWaitArg {
     })
 }
 
+/// Where `--controller udp` listens unless told: loopback only.
+pub const DEFAULT_LISTEN: std::net::SocketAddr = std::net::SocketAddr::V4(
+    std::net::SocketAddrV4::new(std::net::Ipv4Addr::LOCALHOST, 47100),
+);
+
+/// Where the plant listens for a controller it starts over UDP unless told: loopback, any port.
+const SPAWNED_LISTEN: std::net::SocketAddr = std::net::SocketAddr::V4(std::net::SocketAddrV4::new(
+    std::net::Ipv4Addr::LOCALHOST,
+    0,
+));
+
 /// Who provides the controller, and with which flags the plant starts it.
 fn controller_source(args: &RunArgs, run_id: &RunId) -> ControllerSource {
-    if args.controller == ControllerArg::External {
+    if matches!(
+        args.controller,
+        ControllerArg::External | ControllerArg::Udp
+    ) {
         return ControllerSource::External;
     }
     let mut a = vec![

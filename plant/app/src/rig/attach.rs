@@ -16,7 +16,7 @@ use std::time::Duration;
 /// Waits (up to the connect timeout) for a controller to greet, be admitted and become ready,
 /// then sends it its setup.
 pub fn attach<S: Service>(
-    link: &PlantLink<S>,
+    link: &mut PlantLink<S>,
     supervisor: &SupervisorThread,
     cfg: &RunConfig,
     setup: &ControllerSetup,
@@ -24,6 +24,13 @@ pub fn attach<S: Service>(
 ) -> Result<ControllerState, RigError> {
     let child = match &cfg.controller {
         ControllerSource::Spawn(spec) => Some(supervisor.spawn(spec)?.0),
+        ControllerSource::External if link.udp_addr().is_some() => {
+            let addr = link.udp_addr().map_or_else(String::new, |a| a.to_string());
+            eprintln!(
+                "maglev-plant: waiting for a controller over UDP on {addr}: maglev-controller --udp {addr}"
+            );
+            None
+        }
         ControllerSource::External => {
             // What a controller started by hand needs: the run, and the pid its Welcome must
             // come from (`--plant-pid`: a Welcome from any other process is ignored).
@@ -39,8 +46,9 @@ pub fn attach<S: Service>(
         }
     };
     let deadline = monotonic_ns() + cfg.connect_timeout.as_nanos() as u64;
+    let run = link.run.to_string();
     let timeout = |detail: &str| RigError::NoController {
-        run: link.run.to_string(),
+        run: run.clone(),
         timeout_s: cfg.connect_timeout.as_secs_f64(),
         detail: detail.to_string(),
     };

@@ -43,7 +43,8 @@ pub enum OnLoss {
 pub enum ControllerSource {
     /// Started and supervised by the plant.
     Spawn(ControllerSpec),
-    /// Started by hand with the printed run id; the plant waits for it.
+    /// Started by hand (over UDP: perhaps on another machine, or a board); the plant waits
+    /// for it.
     External,
 }
 
@@ -55,6 +56,9 @@ pub struct RunConfig {
     pub pace: Pace,
     pub waiting: Waiting,
     pub controller: ControllerSource,
+    /// Reach the controller over UDP, listening on this address (docs/PROTOCOL.md, "Over
+    /// UDP"); `None`: over iceoryx2.
+    pub udp: Option<std::net::SocketAddr>,
     /// An external run bound to the controller with this pid (`--admit-pid`).
     pub admit_pid: Option<u32>,
     /// Notify the wake event after each sample (for controllers that wait on it).

@@ -7,24 +7,25 @@
 //! and no other controller is admitted and alive. Once admitted, only that node's commands are
 //! obeyed. A refused greeter is told why and ignored; the run goes on.
 
-use super::link::{Greeting, Handshake, LinkError, PlantLink};
+use super::link::{Greeting, Handshake, LinkError, Peer, PlantLink};
 use super::supervisor::{ControllerProcess, PeerWatch};
 use maglev_shared::contract::Refusal;
 use maglev_shared::faults::FaultDirective;
-use maglev_shared::ipc::{PeerId, Service};
+use maglev_shared::ipc::Service;
 use maglev_shared::messages::ControllerSetup;
 
 pub struct ControllerState {
     pub child: Option<ControllerProcess>,
-    /// The admitted controller's pid and node.
+    /// The admitted controller's pid (none for a UDP controller the plant did not start: its
+    /// claim is never signalled) and node or address.
     pub pid: Option<u32>,
-    pub peer: Option<PeerId>,
+    pub peer: Option<Peer>,
     /// Admitted and ready; its commands are awaited.
     pub attached: bool,
     /// Its process is gone (killed, crashed).
     pub lost: bool,
     /// A greeting was admitted; waiting for its "ready" from the same node.
-    attaching: Option<(u64, PeerId)>,
+    attaching: Option<(u64, Peer)>,
     /// A controller attached after the first and has not yet had a command applied: it counts
     /// as a restart only once one is.
     fresh: bool,
@@ -78,7 +79,7 @@ impl ControllerState {
     }
 
     /// Whether a command from `sender` is the admitted controller's.
-    pub fn is_admitted(&self, sender: &PeerId) -> bool {
+    pub fn is_admitted(&self, sender: &Peer) -> bool {
         self.peer.as_ref() == Some(sender)
     }
 
@@ -114,15 +115,25 @@ impl ControllerState {
     pub fn on_handshake<S: Service>(
         &mut self,
         handshake: Option<Handshake>,
-        link: &PlantLink<S>,
+        link: &mut PlantLink<S>,
         setup: &ControllerSetup,
         directives: &[FaultDirective],
     ) -> Result<Option<Attached>, LinkError> {
         match handshake {
+            // A restart under way whose process the supervisor has not handed over yet: the
+            // greeter may be it, so it is not refused; it greets again.
+            Some(Handshake::Greeting(g))
+                if self.pending_restart.is_some()
+                    && self
+                        .child
+                        .as_ref()
+                        .is_some_and(|c| u64::from(c.pid()) != g.pid) => {}
             Some(Handshake::Greeting(g)) => {
                 let verdict = self.admission(&g);
                 link.answer(&g, verdict)?;
                 match verdict {
+                    // Answered again (over UDP a Hello may cross its Welcome), not re-admitted.
+                    Ok(()) if self.attached && self.peer == Some(g.peer) => {}
                     Ok(()) => self.attaching = Some((g.pid, g.peer)),
                     Err(why) => {
                         self.refused += 1;
@@ -131,18 +142,26 @@ impl ControllerState {
                 }
             }
             Some(Handshake::Ready { pid, peer }) if self.attaching == Some((pid, peer)) => {
-                link.send_setup(setup, directives)?;
+                link.send_setup(peer, setup, directives)?;
                 self.attaching = None;
                 self.attached = true;
                 self.child_unattached = false;
                 self.lost = false;
                 self.consecutive_misses = 0;
-                let pid = pid as u32;
                 // A new node, after a first one: a restart, once its first command acts.
                 self.fresh = self.peer.is_some_and(|p| p != peer);
-                self.pid = Some(pid);
+                self.pid = match peer {
+                    Peer::Node(_) => Some(pid as u32),
+                    // Over UDP only the plant's own child has a pid the plant can trust.
+                    Peer::Addr(_) => self.child.as_ref().map(|c| c.pid()),
+                };
                 self.peer = Some(peer);
-                return Ok(Some(Attached(pid)));
+                return Ok(Some(Attached(self.pid.unwrap_or(0))));
+            }
+            Some(Handshake::Ready { peer, .. }) if self.attached && self.peer == Some(peer) => {
+                // Over UDP the setup or a directive may have been lost on the way: the
+                // admitted controller asks again.
+                link.send_setup(peer, setup, directives)?;
             }
             _ => {}
         }
@@ -179,7 +198,11 @@ impl ControllerState {
             _ => {
                 // The admitted node itself: an onlooker (a viewer) killed on the same run is a
                 // dead node too, and says nothing about the controller.
-                let Some(peer) = self.peer else { return false };
+                // A UDP controller's process cannot be looked up: it is lost when it has
+                // been silent too long (`--lost-after`).
+                let Some(Peer::Node(peer)) = self.peer else {
+                    return false;
+                };
                 if self.consecutive_misses == 1 || self.consecutive_misses.is_multiple_of(100) {
                     watch.ask(peer);
                 }

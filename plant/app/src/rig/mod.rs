@@ -3,7 +3,7 @@
 //!
 //! - [`config`]: what a run is asked to do; [`busy_cores`]: whether its cores are someone
 //!   else's; [`clock`]: the loop's time source;
-//! - [`link`]: the plant's end of the iceoryx2 channels; [`supervisor`]: the controller's process;
+//! - [`link`]: the plant's end of the channels (iceoryx2, or UDP through [`udp_link`]); [`supervisor`]: the controller's process;
 //! - [`attach`]: admitting the first controller; [`controller`]: the controller as the plant
 //!   sees it (attached, lost, restarted);
 //! - [`run`]: the loop, one period at a time; [`reply`]: what an arriving command is;
@@ -34,6 +34,7 @@ pub mod spool;
 pub mod status;
 pub mod supervisor;
 pub mod telemetry;
+pub mod udp_link;
 
 pub use config::{ControllerSource, OnLoss, Pace, RunConfig};
 

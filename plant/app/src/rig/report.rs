@@ -55,6 +55,12 @@ pub fn table(r: &RunReport) -> String {
         "  foreign commands {} (ignored), premature {}, refused greetings {}, restarts {}\n",
         l.foreign_commands, l.premature_commands, l.refused_greetings, l.controller_restarts
     );
+    if l.transport == "udp" {
+        s += &format!(
+            "  over UDP: malformed datagrams {} (dropped), unsent {}, the controller's dropped unread {}\n",
+            l.malformed_datagrams, l.unsent_datagrams, l.dropped_datagrams
+        );
+    }
     if l.unknown_stamps > 0 {
         s += &format!(
             "  commands with untrusted stamps {} (their legs unknown)\n",

@@ -213,7 +213,7 @@ struct Rig<'a, S: Service, C: Clock, W: Write + Send + 'static> {
     /// plant`), and what they do in this period.
     plant_side: Option<PlantSide>,
     period_faults: PeriodFaults,
-    first_pid: u32,
+    first_pid: Option<u32>,
     monitor: Monitor,
     sim: Simulation,
     observer: Observer,
@@ -284,8 +284,20 @@ pub fn run<S: Service, C: Clock, W: Write + Send + 'static>(
         ),
         FaultSide::Emulated => (Vec::new(), None),
     };
-    let link = PlantLink::<S>::create(run_id.clone())?;
-    let ctl = attach(&link, &supervisor, cfg, &setup, &directives)?;
+    let mut link = PlantLink::<S>::create(run_id.clone(), cfg.udp)?;
+    // A controller the plant starts over UDP is told the address the socket got.
+    let over_udp;
+    let cfg = match (&cfg.controller, link.udp_addr()) {
+        (ControllerSource::Spawn(spec), Some(addr)) => {
+            over_udp = RunConfig {
+                controller: ControllerSource::Spawn(spec.over_udp(addr)),
+                ..cfg.clone()
+            };
+            &over_udp
+        }
+        _ => cfg,
+    };
+    let ctl = attach(&mut link, &supervisor, cfg, &setup, &directives)?;
     let mut rig = Rig::new(
         model,
         cfg,
@@ -374,8 +386,9 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         let mut held = Command::default();
         sim.sample(&mut sample);
         backup.clone().update(&sample, &mut held);
-        let first_pid = ctl.pid.expect("attached");
-        let monitor = Monitor::new(rss_start_kb, first_pid, causes.clone());
+        // None for a controller over UDP that the plant did not start (its pid is a claim).
+        let first_pid = ctl.pid;
+        let monitor = Monitor::new(rss_start_kb, first_pid.unwrap_or(0), causes.clone());
         let start = clock.now_ns() + 1_000_000;
         let latency = LatencyRecorder::new(
             cfg.latency_log.as_deref(),
@@ -474,7 +487,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         let handshake = self.link.poll_handshake()?;
         if let Some(Attached(pid)) =
             self.ctl
-                .on_handshake(handshake, &self.link, &self.setup, &self.directives)?
+                .on_handshake(handshake, &mut self.link, &self.setup, &self.directives)?
         {
             self.monitor.set_controller(pid);
         }
@@ -565,7 +578,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         t.misses_total = self.lp.deadline_misses;
         t.late_replies_total = self.lp.late_replies;
         t.rejected_total = self.lp.rejected_commands;
-        t.foreign_total = self.lp.foreign_commands;
+        t.foreign_total = self.lp.foreign_commands + self.link.datagram_counts().foreign;
         self.publish_telemetry();
         Ok(())
     }
@@ -716,7 +729,12 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
                                 c.signal(libc::SIGKILL);
                             }
                         }
-                        self.supervisor.request_respawn(spec, &self.link.run);
+                        if self.link.udp_addr().is_some() {
+                            // Over UDP the dead process held no iceoryx2 ports to free.
+                            self.supervisor.request_spawn(spec);
+                        } else {
+                            self.supervisor.request_respawn(spec, &self.link.run);
+                        }
                         self.ctl.pending_restart = Some(i);
                     }
                 }
@@ -1010,7 +1028,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
     /// assembled, the run's iceoryx2 files cleaned.
     fn finish(self, ended: &str, prepared: &Prepared) -> Result<(RunOutcome, Option<W>), RigError> {
         let Rig {
-            link,
+            mut link,
             mut ctl,
             supervisor,
             mut lp,
@@ -1047,6 +1065,19 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
         lp.out_of_order_commands = arrivals.out_of_order;
         lp.controller_restarts = ctl.restarts;
         lp.refused_greetings = ctl.refused;
+        let d = link.datagram_counts();
+        (
+            lp.malformed_datagrams,
+            lp.unsent_datagrams,
+            lp.dropped_datagrams,
+        ) = (d.malformed, d.unsent, d.dropped);
+        lp.foreign_commands += d.foreign;
+        lp.transport = if link.udp_addr().is_some() {
+            "udp"
+        } else {
+            "iceoryx2"
+        }
+        .into();
         let totals = latency.finish(clock.now_ns(), status)?;
         lp.round_trip_ns = totals.percentiles(Metric::RoundTrip);
         lp.plant_to_controller_ns = totals.percentiles(Metric::PlantToController);
@@ -1094,7 +1125,7 @@ impl<'a, S: Service, C: Clock, W: Write + Send + 'static> Rig<'a, S, C, W> {
             faults,
             processes: ProcessReport {
                 plant_pid: std::process::id(),
-                controller_pid: Some(first_pid),
+                controller_pid: first_pid,
                 plant_core: cfg.plant_core,
                 controller_core: cfg.controller_core,
                 plant_rt: prepared.rt.clone(),
@@ -1211,6 +1242,7 @@ mod tests {
             allow_overrun: false,
             fault_side: FaultSide::Plant,
             allow_contact: false,
+            udp: None,
         }
     }
 
@@ -1238,7 +1270,7 @@ mod tests {
         let model = Model::build(&scenario).unwrap();
         let run_id = RunId::new(&format!("inproc-{tag}-{}", std::process::id())).unwrap();
         let client_cfg = ClientConfig {
-            run: run_id.clone(),
+            plant: client::PlantAt::Run(run_id.clone()),
             wait: client::Wait::Spin,
             realtime: false,
             before_send: None,

@@ -31,6 +31,29 @@ pub struct ControllerSpec {
 }
 
 impl ControllerSpec {
+    /// The same controller told to reach the plant over UDP at `plant` instead of the run's
+    /// iceoryx2 services (`--udp` in place of `--run-id`; `--plant-pid` is iceoryx2's only).
+    pub fn over_udp(&self, plant: std::net::SocketAddr) -> Self {
+        let mut args = Vec::with_capacity(self.args.len());
+        let mut it = self.args.iter();
+        while let Some(a) = it.next() {
+            match a.as_str() {
+                "--run-id" => {
+                    it.next();
+                    args.extend(["--udp".to_string(), plant.to_string()]);
+                }
+                "--plant-pid" => {
+                    it.next();
+                }
+                _ => args.push(a.clone()),
+            }
+        }
+        Self {
+            bin: self.bin.clone(),
+            args,
+        }
+    }
+
     /// The `maglev-controller` built beside this binary.
     pub fn sibling_binary() -> PathBuf {
         std::env::current_exe()
