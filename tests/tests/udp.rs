@@ -321,3 +321,176 @@ fn the_plants_own_controller_over_udp_flies_in_real_time_and_survives_a_kill_and
     let back = restart["recovered_at_s"].as_f64().unwrap();
     assert!((1.0..1.1).contains(&back), "{restart}");
 }
+
+/// Greets over `s` until admitted (counting refusals), then says "ready" until the setup
+/// comes: the law it sets up.
+fn attach(
+    s: &UdpSocket,
+    buf: &mut [u8; MAX_DATAGRAM + 1],
+    out: &mut [u8; MAX_DATAGRAM],
+    refused: &mut u64,
+) -> maglev_controller::ControlLaw {
+    use maglev_shared::contract::{Welcome, ADMITTED, READY};
+    use maglev_shared::messages::ControllerSetup;
+    use maglev_shared::udp::Kind;
+    let until = Instant::now() + Duration::from_secs(10);
+    let mut admitted = false;
+    while Instant::now() < until {
+        let kind = if admitted { READY } else { HELLO };
+        let n = udp::encode(&Hello::new(kind), 0, out);
+        let _ = s.send(&out[..n]);
+        let Ok(n) = s.recv(buf) else { continue };
+        match udp::header(&buf[..n]) {
+            Ok((Kind::Welcome, _)) => {
+                let w: Welcome = udp::decode(&buf[..n]).unwrap();
+                if w.accepted == ADMITTED {
+                    admitted = true;
+                } else {
+                    *refused += 1;
+                }
+            }
+            Ok((Kind::Setup, _)) if admitted => {
+                let setup: ControllerSetup = udp::decode(&buf[..n]).unwrap();
+                return maglev_controller::ControlLaw::new(&setup).unwrap();
+            }
+            _ => {}
+        }
+    }
+    panic!("the roaming controller was never admitted");
+}
+
+/// A controller over UDP from the codec and the law alone, whose address changes after
+/// `switch_after` answers (a NAT rebinding, a board whose stack restarted): from then on it
+/// sends from another port — the command it would have sent next first — and greets until
+/// the plant admits it there. Returns the greetings the plant refused.
+fn roaming_controller(plant: SocketAddr, switch_after: u64) -> u64 {
+    use maglev_shared::contract::SHUTDOWN_SEQ;
+    use maglev_shared::messages::StateSample;
+    use maglev_shared::udp::Kind;
+    let open = || {
+        let s = UdpSocket::bind("127.0.0.1:0").unwrap();
+        s.connect(plant).unwrap();
+        s.set_read_timeout(Some(Duration::from_millis(2))).unwrap();
+        s
+    };
+    let mut buf = [0u8; MAX_DATAGRAM + 1];
+    let mut out = [0u8; MAX_DATAGRAM];
+    let mut refused = 0;
+    let mut sock = open();
+    let mut law = attach(&sock, &mut buf, &mut out, &mut refused);
+    let mut cmd = Command::default();
+    let (mut answered, mut switched) = (0u64, false);
+    let until = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < until {
+        let Ok(n) = sock.recv(&mut buf) else { continue };
+        if !matches!(udp::header(&buf[..n]), Ok((Kind::State, _))) {
+            continue;
+        }
+        let s: StateSample = udp::decode(&buf[..n]).unwrap();
+        if s.seq == SHUTDOWN_SEQ {
+            break;
+        }
+        law.update(&s, &mut cmd);
+        let n = udp::encode(&cmd, 0, &mut out);
+        let _ = sock.send(&out[..n]);
+        answered += 1;
+        if answered == switch_after && !switched {
+            switched = true;
+            sock = open();
+            cmd.answers_seq += 1;
+            let n = udp::encode(&cmd, 0, &mut out);
+            sock.send(&out[..n]).unwrap();
+            law = attach(&sock, &mut buf, &mut out, &mut refused);
+        }
+    }
+    refused
+}
+
+#[test]
+fn a_controller_whose_address_changes_mid_run_is_counted_then_admitted_again() {
+    let _serial = serial();
+    let dir = scratch("udp-roaming");
+    let addr = free_port();
+    let p = plant_udp(
+        addr,
+        &dir.join("run"),
+        &["--model", "ems", "--spans", "3", "--duration", "2"],
+    );
+    let refused = std::thread::spawn(move || roaming_controller(addr, 500))
+        .join()
+        .unwrap();
+    let (status, err) = finish(p, LIMIT);
+    assert!(status.success(), "plant: {err}");
+    let l = read_json(&dir.join("run/report.json"))["loop"].clone();
+    // The old address's last word and the new one's first are both counted, and the new
+    // address is admitted once the old one has been silent for --lost-after periods.
+    assert!(l["foreign_commands"].as_u64().unwrap() >= 1, "{l}");
+    assert_eq!(l["refused_greetings"], refused, "{l}");
+    assert_eq!(l["controller_restarts"], 1, "{l}");
+    let misses = l["deadline_misses"].as_u64().unwrap();
+    assert!((10..=200).contains(&misses), "{l}");
+    assert!(err.contains("refused") || refused == 0, "{err}");
+}
+
+#[test]
+fn a_flood_from_another_address_does_not_stall_the_loop() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let _serial = serial();
+    let dir = scratch("udp-flood");
+    let addr = free_port();
+    let mut cmd = plant();
+    cmd.arg("run")
+        .args([
+            "--model",
+            "ems",
+            "--spans",
+            "3",
+            "--duration",
+            "3",
+            "--quiet",
+        ])
+        .args(["--transport", "udp", "--listen", &addr.to_string()])
+        .arg("--out")
+        .arg(dir.join("run"));
+    let p = start(cmd);
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    // 50 datagrams a millisecond (fifty times the controller's rate), half of them well-formed
+    // commands, from 0.5 s on, until the run is over.
+    let flood = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(500));
+        let s = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let mut buf = [0u8; MAX_DATAGRAM];
+        let c = Command {
+            magnets: 16,
+            ..Command::default()
+        };
+        let n = udp::encode(&c, 0, &mut buf);
+        let (mut sent, until) = (0u64, Instant::now() + Duration::from_secs(2));
+        while !flag.load(Ordering::Relaxed) && Instant::now() < until {
+            for i in 0..50 {
+                let d = if i % 2 == 0 { &buf[..n] } else { &buf[..n - 3] };
+                sent += u64::from(s.send_to(d, addr).is_ok());
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        sent
+    });
+    let (status, err) = finish(p, LIMIT);
+    stop.store(true, Ordering::Relaxed);
+    let sent = flood.join().unwrap();
+    assert!(status.success(), "{err}");
+    let l = read_json(&dir.join("run/report.json"))["loop"].clone();
+    assert_eq!(l["cycles"], 3000, "{l}");
+    // The loop kept its periods: few misses (a loaded machine's own, not the flood's).
+    assert!(l["deadline_misses"].as_u64().unwrap() < 150, "{l}");
+    let counted =
+        l["foreign_commands"].as_u64().unwrap() + l["malformed_datagrams"].as_u64().unwrap();
+    // What the kernel delivered was all counted (it may drop some of a flood itself).
+    assert!(
+        counted * 10 >= sent * 9 && counted <= sent,
+        "{counted} of {sent}: {l}"
+    );
+    assert!(sent > 20_000, "{sent}");
+}

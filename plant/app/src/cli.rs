@@ -588,6 +588,10 @@ pub struct MarginsArgs {
     /// maglev-controller), or an external controller on --run-id.
     #[arg(long, value_enum, default_value_t = MarginsControllerArg::Builtin)]
     pub controller: MarginsControllerArg,
+    /// How the real-time confirmations reach the built-in controller (`udp`: over UDP on
+    /// loopback, `run --transport udp`; the search in simulated time is the same either way).
+    #[arg(long, value_enum, default_value_t = TransportArg::Iceoryx2)]
+    pub transport: TransportArg,
     /// A controller program to spawn in every run instead of maglev-controller (it gets
     /// --run-id ID like maglev-controller); the search then runs in lockstep with it.
     #[arg(long, value_name = "PATH", conflicts_with = "controller")]

@@ -197,7 +197,16 @@ fn contract_json_gives_what_a_client_is_generated_from() {
     );
     assert_eq!(
         layouts.len(),
-        11,
-        "Hello, Welcome, MagnetSample, CarSample, StateSample, Command, ControllerSetup, FaultDirective, PeriodPhases, CarTelemetry, Telemetry"
+        12,
+        "Hello, Welcome, MagnetSample, CarSample, StateSample, Command, ControllerSetup, FaultDirective, DatagramHeader, PeriodPhases, CarTelemetry, Telemetry"
     );
+    // Over UDP: every kind of datagram, each under 1 400 bytes with 16 magnets.
+    let datagrams = c["datagrams"].as_array().unwrap();
+    assert_eq!(datagrams.len(), 6);
+    let state = datagrams.iter().find(|d| d["kind"] == "UDP_STATE").unwrap();
+    assert_eq!(state["payload"], "StateSample");
+    assert_eq!(state["length_16"], 24 + 104 + 16 * 40);
+    assert!(datagrams
+        .iter()
+        .all(|d| d["length_max"].as_u64().unwrap() < 1400));
 }

@@ -1,6 +1,6 @@
 //! `maglev-plant margins`: flags → a margins plan, checked before anything runs.
 
-use crate::cli::{MarginsArgs, MarginsControllerArg};
+use crate::cli::{MarginsArgs, MarginsControllerArg, TransportArg};
 use crate::margins::dimension::Dimension;
 use crate::margins::realtime::Controller;
 use crate::margins::search::Band;
@@ -33,8 +33,16 @@ pub fn run(args: MarginsArgs) -> Result<crate::ending::Ending> {
         Some(mm) => mm * 1e-3,
         None => model.default_gap_band_m(),
     };
+    if args.transport == TransportArg::Udp
+        && (args.controller_bin.is_some() || args.controller == MarginsControllerArg::External)
+    {
+        bail!("--transport udp is how the real-time runs reach the built-in controller: a program of yours (--controller-bin, --controller external) speaks iceoryx2 to margins");
+    }
     let controller = match (&args.controller_bin, args.controller) {
         (Some(bin), _) => Controller::Bin(bin.clone()),
+        (None, MarginsControllerArg::Builtin) if args.transport == TransportArg::Udp => {
+            Controller::BuiltinUdp
+        }
         (None, MarginsControllerArg::Builtin) => Controller::Builtin,
         (None, MarginsControllerArg::External) => {
             RunId::new(&args.run_id)?;

@@ -137,7 +137,7 @@ pub fn worst_jitter(model: &Model) -> Result<Option<(f64, String)>> {
 fn probe(plan: &Plan, base: &Model, d: Dimension, x: f64, out: &Path, n: usize) -> Result<Probe> {
     let s = d.apply(&plan.scenario, x, false, &plan.jitter_pattern);
     match &plan.controller {
-        Controller::Builtin => match d {
+        Controller::Builtin | Controller::BuiltinUdp => match d {
             // Only the timing differs: the model (rail profile, record) is the same.
             Dimension::Period => search::in_process(&s, &plan.band, x),
             _ => {
@@ -301,7 +301,7 @@ pub fn run(cfg: &MarginsConfig) -> Result<Ending> {
     let started = std::time::Instant::now();
     // The searches: in parallel for the built-in law, one run at a time for another controller.
     let threads = match plan.controller {
-        Controller::Builtin => cfg.jobs.max(1),
+        Controller::Builtin | Controller::BuiltinUdp => cfg.jobs.max(1),
         _ => 1,
     };
     let searches = crate::parallel::parallel(&mine, threads, "margins", false, |(_, d)| {

@@ -17,6 +17,8 @@ use std::time::Duration;
 pub enum Controller {
     /// `maglev-controller`, spawned by each run (the search runs in this process).
     Builtin,
+    /// The same, reached over UDP on loopback in the real-time runs (`--transport udp`).
+    BuiltinUdp,
     /// A program of the user's, spawned by each run with `--run-id ID` like `maglev-controller`.
     Bin(PathBuf),
     /// A controller the user starts, attaching to run id `run_id` (once per run: in a loop).
@@ -75,6 +77,9 @@ pub fn run(
     }
     match controller {
         Controller::Builtin => {}
+        Controller::BuiltinUdp => {
+            cmd.args(["--transport", "udp"]);
+        }
         Controller::Bin(b) => {
             cmd.arg("--controller-bin").arg(b);
         }

@@ -54,6 +54,7 @@ pub fn attach<S: Service>(
     };
     let mut ctl = ControllerState::starting(child);
     ctl.admit_pid = cfg.admit_pid;
+    ctl.lost_after = cfg.lost_after;
     // Greetings are admitted or refused by the same rules as mid-run; a refused one does not
     // end the wait (a bad Hello next to a good controller must not abort the run).
     loop {

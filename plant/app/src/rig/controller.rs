@@ -41,6 +41,8 @@ pub struct ControllerState {
     /// An external run bound to one process (`--admit-pid`): greetings from any other pid are
     /// refused.
     pub admit_pid: Option<u32>,
+    /// Consecutive misses after which a controller counts as stalled (`--lost-after`).
+    pub lost_after: u64,
 }
 
 /// A controller has (re)attached: its pid.
@@ -64,6 +66,7 @@ impl ControllerState {
             child_unattached: child.is_some(),
             child,
             admit_pid: None,
+            lost_after: u64::MAX,
         }
     }
 
@@ -71,6 +74,13 @@ impl ControllerState {
     pub fn install_child(&mut self, child: ControllerProcess) {
         self.child = Some(child);
         self.child_unattached = true;
+    }
+
+    /// A controller over UDP that has missed `lost_after` periods in a row: another address
+    /// may be admitted in its place (it may be the same controller, its address changed; over a
+    /// network nothing else says a peer is gone). Its own commands are still obeyed until then.
+    fn silent(&self) -> bool {
+        matches!(self.peer, Some(Peer::Addr(_))) && self.consecutive_misses >= self.lost_after
     }
 
     /// Whether this period's command is awaited at all.
@@ -103,7 +113,7 @@ impl ControllerState {
             }
         } else if self.admit_pid.is_some_and(|p| u64::from(p) != g.pid) {
             return Err(Refusal::NotStarted);
-        } else if self.awaited() && !self.is_admitted(&g.peer) {
+        } else if self.awaited() && !self.is_admitted(&g.peer) && !self.silent() {
             return Err(Refusal::Busy);
         }
         Ok(())
@@ -198,8 +208,7 @@ impl ControllerState {
             _ => {
                 // The admitted node itself: an onlooker (a viewer) killed on the same run is a
                 // dead node too, and says nothing about the controller.
-                // A UDP controller's process cannot be looked up: it is lost when it has
-                // been silent too long (`--lost-after`).
+                // A UDP controller's process cannot be looked up (see `silent`).
                 let Some(Peer::Node(peer)) = self.peer else {
                     return false;
                 };
