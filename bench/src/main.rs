@@ -352,10 +352,12 @@ fn latency(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
     out.section(
         "Round trip",
         &format!(
-            "{}\n1 kHz, {rounds} interleaved rounds × {seconds} s per variant (back to back: half that), merged; plant/ping on core 0, controller/pong on core 1; {} B sample out, {} B command back.\n\n{}\nThe loop variants' misses by cause (report.json → loop.misses_by_cause):\n\n{}",
+            "{}\n1 kHz, {rounds} interleaved rounds × {seconds} s per variant (back to back: half that), merged; plant/ping on core 0, controller/pong on core 1; {} B sample out, {} B command back (over UDP: the contract's datagrams, {} B and {} B with 16 magnets).\n\n{}\nThe loop variants' misses by cause (report.json → loop.misses_by_cause):\n\n{}",
             rt.table(),
             std::mem::size_of::<maglev_shared::messages::StateSample>(),
             std::mem::size_of::<maglev_shared::messages::Command>(),
+            maglev_shared::udp::datagram_len(maglev_shared::udp::Kind::State, 16),
+            maglev_shared::udp::datagram_len(maglev_shared::udp::Kind::Command, 16),
             rt.ratio_table(),
             rt.cause_table()
         ),
@@ -374,6 +376,13 @@ fn latency(cli: &Cli, bins: &bins::Bins, work: &Path, out: &mut Out) -> Result<(
         "≤ 1.5×",
         format!("{p99:.2}×"),
         p99 <= 1.5,
+    );
+    let udp_p99 = r("loop_udp_vs_raw_udp_p99");
+    out.target(
+        "loop over UDP (physics off) vs raw UDP ping-pong, p99",
+        "≤ 1.5×",
+        format!("{udp_p99:.2}×"),
+        udp_p99 <= 1.5,
     );
     let worst_round = rt.round_max("loop_vs_raw_p99").unwrap_or(f64::NAN);
     out.target(

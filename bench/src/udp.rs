@@ -8,7 +8,7 @@ use crate::harness::{PingEnd, PongEnd, Served};
 use anyhow::{Context, Result};
 use maglev_shared::clock::monotonic_ns;
 use maglev_shared::contract::SHUTDOWN_SEQ;
-use maglev_shared::messages::{Command, StateSample};
+use maglev_shared::messages::{Command, MagnetSample, StateSample};
 use maglev_shared::udp::{self, Buffer, Kind, Wire, MAX_DATAGRAM};
 use std::io::ErrorKind;
 use std::net::{SocketAddr, UdpSocket};
@@ -87,6 +87,9 @@ impl PingEnd for UdpPing {
         if !self.peer {
             self.find_peer()?;
         }
+        // The slots past `magnets` do not travel: zero on both ends, so the reply checks out.
+        let k = (s.magnets as usize).min(s.magnet.len());
+        s.magnet[k..].fill(MagnetSample::default());
         let sent = monotonic_ns();
         s.sent_ns = sent;
         if self.peer {

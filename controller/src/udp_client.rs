@@ -138,6 +138,13 @@ impl PlantPort for UdpPort {
             if newest.is_none_or(|o| o.seq != maglev_shared::contract::SHUTDOWN_SEQ) {
                 newest = Some(s);
             }
+            // A sample whose period has not ended yet is the newest there is: answered at once,
+            // without a read more to find out. One read after its period's end (this
+            // controller fell behind) looks for a newer one; in lockstep (no schedule) there
+            // is never more than one.
+            if s.next_ns == 0 || monotonic_ns() < s.next_ns {
+                break;
+            }
         }
         Ok(newest.map(|s| {
             self.sample = s;

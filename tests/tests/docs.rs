@@ -792,3 +792,28 @@ fn model_md_worst_case_jitter_table_is_what_params_prints() {
         "MODEL.md's worst-case jitter table should be:\n{t}"
     );
 }
+
+/// docs/PROTOCOL.md's "What it costs" over UDP is the committed bench run's
+/// (bench-results/udp-latency.json): every round trip and both ratios.
+#[test]
+fn protocol_md_udp_costs_are_the_committed_bench_run() {
+    let doc = std::fs::read_to_string(root().join("docs/PROTOCOL.md")).unwrap();
+    let at = doc
+        .find("- **What it costs.**")
+        .expect("the UDP costs paragraph");
+    let para: String = doc[at..].split("\n- **").next().unwrap().replace('\n', " ");
+    let j: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("bench-results/udp-latency.json")).unwrap(),
+    )
+    .unwrap();
+    let rt = &j["round_trip"];
+    let us = |v: &serde_json::Value| format!("{:.1}", v.as_f64().unwrap() / 1e3);
+    for k in ["loop_udp", "udp_busy", "iox_busy", "uds_busy"] {
+        let pair = format!("{} / {}", us(&rt[k]["p50_ns"]), us(&rt[k]["p99_ns"]));
+        assert!(para.contains(&pair), "{k}: {pair} not in: {para}");
+    }
+    for k in ["loop_udp_vs_raw_udp_p50", "loop_udp_vs_raw_udp_p99"] {
+        let x = format!("{:.2}×", j["ratios"][k].as_f64().unwrap());
+        assert!(para.contains(&x), "{k}: {x} not in: {para}");
+    }
+}
