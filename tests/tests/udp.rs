@@ -1,8 +1,11 @@
 //! The contract over UDP on loopback (docs/PROTOCOL.md, "Over UDP"): the real plant listening
 //! (`run --controller udp --listen`), the built-in controller (`maglev-controller --udp`) and
 //! the Python example (`--udp`, the standard library only) as its controllers. In lockstep both
-//! reproduce `simulate` byte for byte; a hostile sender beside them changes nothing in the car's
-//! time history and everything it sent is counted; bad input fails clearly and leaves nothing.
+//! reproduce `simulate` byte for byte; a hostile sender beside them (another port, another
+//! hash, cut, long, garbage; replays forged with the controller's own address; a flood) changes
+//! nothing in the car's time history and everything it sent is counted; a controller whose
+//! address changes is admitted again; kill, restart and margins work over UDP; bad input fails
+//! clearly and leaves nothing.
 
 use maglev_shared::contract::{Hello, HELLO};
 use maglev_shared::messages::Command;
@@ -493,4 +496,156 @@ fn a_flood_from_another_address_does_not_stall_the_loop() {
         "{counted} of {sent}: {l}"
     );
     assert!(sent > 20_000, "{sent}");
+}
+
+/// Sends `payload` to `to` as a UDP datagram whose source port is `from_port` on this host,
+/// through a raw socket (root): a datagram forged to come from the admitted controller.
+fn send_spoofed(from_port: u16, to: SocketAddr, payload: &[u8]) {
+    let SocketAddr::V4(to) = to else {
+        panic!("IPv4 only")
+    };
+    // SAFETY: a raw socket of this test's, closed below.
+    let fd = unsafe { libc::socket(libc::AF_INET, libc::SOCK_RAW, libc::IPPROTO_UDP) };
+    assert!(fd >= 0, "a raw socket needs root");
+    let mut pkt = Vec::with_capacity(8 + payload.len());
+    pkt.extend(from_port.to_be_bytes());
+    pkt.extend(to.port().to_be_bytes());
+    pkt.extend(((8 + payload.len()) as u16).to_be_bytes());
+    pkt.extend([0, 0]); // no checksum (IPv4 allows it)
+    pkt.extend(payload);
+    let addr = libc::sockaddr_in {
+        sin_family: libc::AF_INET as libc::sa_family_t,
+        sin_port: 0,
+        sin_addr: libc::in_addr {
+            s_addr: u32::from_ne_bytes(to.ip().octets()),
+        },
+        sin_zero: [0; 8],
+    };
+    // SAFETY: a valid buffer and address for the duration of the call.
+    let n = unsafe {
+        libc::sendto(
+            fd,
+            pkt.as_ptr().cast(),
+            pkt.len(),
+            0,
+            (&addr as *const libc::sockaddr_in).cast(),
+            std::mem::size_of::<libc::sockaddr_in>() as libc::socklen_t,
+        )
+    };
+    // SAFETY: the socket opened above.
+    unsafe { libc::close(fd) };
+    assert_eq!(n as usize, pkt.len(), "{}", std::io::Error::last_os_error());
+}
+
+#[test]
+fn commands_replayed_from_the_controllers_own_address_are_counted_and_never_obeyed() {
+    use maglev_shared::contract::SHUTDOWN_SEQ;
+    use maglev_shared::messages::StateSample;
+    use maglev_shared::udp::Kind;
+    let _serial = serial();
+    let dir = scratch("udp-replay");
+    let addr = free_port();
+    let p = plant_udp(
+        addr,
+        &dir.join("udp"),
+        &[&SM[..], &["--pace", "lockstep"]].concat(),
+    );
+    // The controller: the law over the codec; after every 50th answer the datagram it sent five
+    // samples before is sent again, forged with its own source port (a replay on the path).
+    let replays = std::thread::spawn(move || {
+        let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+        sock.connect(addr).unwrap();
+        sock.set_read_timeout(Some(Duration::from_millis(2)))
+            .unwrap();
+        let port = sock.local_addr().unwrap().port();
+        let (mut buf, mut out) = ([0u8; MAX_DATAGRAM + 1], [0u8; MAX_DATAGRAM]);
+        let mut refused = 0;
+        let mut law = attach(&sock, &mut buf, &mut out, &mut refused);
+        let mut cmd = Command::default();
+        let mut sent: Vec<Vec<u8>> = Vec::new();
+        let mut replays = 0u64;
+        let until = Instant::now() + Duration::from_secs(60);
+        while Instant::now() < until {
+            let Ok(n) = sock.recv(&mut buf) else { continue };
+            if !matches!(udp::header(&buf[..n]), Ok((Kind::State, _))) {
+                continue;
+            }
+            let s: StateSample = udp::decode(&buf[..n]).unwrap();
+            if s.seq == SHUTDOWN_SEQ {
+                break;
+            }
+            law.update(&s, &mut cmd);
+            let n = udp::encode(&cmd, 0, &mut out);
+            sock.send(&out[..n]).unwrap();
+            sent.push(out[..n].to_vec());
+            // Not after the last answer: the plant reads no more once it has it.
+            if sent.len().is_multiple_of(50) && sent.len() < 1000 {
+                send_spoofed(port, addr, &sent[sent.len() - 6]);
+                replays += 1;
+            }
+        }
+        replays
+    });
+    let (status, err) = finish(p, LIMIT);
+    let replays = replays.join().unwrap();
+    assert!(status.success(), "{err}");
+    simulate(&dir.join("sim"), &SM);
+    assert!(
+        timeseries(&dir.join("udp")) == timeseries(&dir.join("sim")),
+        "a replayed command changed the car's motion"
+    );
+    let l = read_json(&dir.join("udp/report.json"))["loop"].clone();
+    assert_eq!(replays, 19, "{l}");
+    assert_eq!(l["duplicate_commands"], replays, "{l}");
+    assert_eq!(l["foreign_commands"], 0, "{l}");
+}
+
+#[test]
+fn margins_confirm_the_delay_margin_in_real_time_over_udp() {
+    let _serial = serial();
+    let dir = scratch("udp-margins");
+    let mut cmd = plant();
+    cmd.args(["margins", "--quick", "--quiet", "--dimensions", "delay_s"])
+        .args([
+            "--model",
+            "ems",
+            "--spans",
+            "3",
+            "--transport",
+            "udp",
+            "--out",
+        ])
+        .arg(dir.join("m"));
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = read_json(&dir.join("m/margins.json"));
+    assert_eq!(m["controller"], "builtin_udp", "{}", m["controller"]);
+    let d = &m["margins"]["delay_s"];
+    let runs = d["realtime"].as_array().unwrap();
+    assert_eq!(runs.len(), 2, "{d}");
+    // Each confirmation ran over UDP, and they agree with the margin found in simulated time.
+    for r in runs {
+        let report = read_json(
+            &dir.join("m")
+                .join(r["dir"].as_str().unwrap())
+                .join("run/report.json"),
+        );
+        assert_eq!(report["loop"]["transport"], "udp", "{r}");
+    }
+    assert_eq!(d["realtime_agrees"], true, "{d}");
+    // Refused where it would mean nothing: a program of the user's speaks iceoryx2 to margins.
+    let mut cmd = plant();
+    cmd.args([
+        "margins",
+        "--quick",
+        "--transport",
+        "udp",
+        "--controller",
+        "external",
+    ])
+    .arg("--out")
+    .arg(dir.join("refused"));
+    let o = run_with_watchdog(cmd, LIMIT);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--transport udp"), "{}", stderr(&o));
 }
