@@ -148,13 +148,15 @@ fn outcomes(r: &serde_json::Value) -> Vec<String> {
                     format!("{}={}{figure}", k["key"], k["passed"])
                 })
                 .collect();
-            format!(
-                "{} {} {} {}",
-                c["name"],
-                c["outcome"],
-                c["exit_status"],
-                checks.join(",")
-            )
+            // A real-time run's figures and exit status are its own (a landing after a kill at
+            // a wall-clock moment is judged `contact` or, bouncing off its skids at over 10 g,
+            // `unsurvivable`, as the millisecond falls): compared for the offline cases only.
+            let exit = if offline {
+                c["exit_status"].to_string()
+            } else {
+                String::new()
+            };
+            format!("{} {} {exit} {}", c["name"], c["outcome"], checks.join(","))
         })
         .collect()
 }

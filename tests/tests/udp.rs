@@ -649,3 +649,58 @@ fn margins_confirm_the_delay_margin_in_real_time_over_udp() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("--transport udp"), "{}", stderr(&o));
 }
+
+#[test]
+fn the_faults_act_over_udp_as_over_iceoryx2() {
+    let _serial = serial();
+    // In lockstep the plant emulates them in simulated time: the same files as `simulate`.
+    let dir = scratch("udp-faults");
+    let args = [
+        &["--model", "ems", "--spans", "3", "--duration", "2"][..],
+        &SEQUENCE_FAULTS,
+    ]
+    .concat();
+    let addr = free_port();
+    let p = plant_udp(
+        addr,
+        &dir.join("udp"),
+        &[&args[..], &["--pace", "lockstep"]].concat(),
+    );
+    let c = start(controller_udp(addr));
+    let (status, err) = finish(p, LIMIT);
+    assert!(status.success(), "{err}");
+    let _ = finish(c, LIMIT);
+    simulate(&dir.join("sim"), &args);
+    assert!(
+        timeseries(&dir.join("udp")) == timeseries(&dir.join("sim")),
+        "the faults acted otherwise over UDP"
+    );
+    // In real time the plant holds the replies of a UDP controller back on its side of the link.
+    let addr = free_port();
+    let p = plant_udp(
+        addr,
+        &dir.join("delay"),
+        &[
+            "--model",
+            "ems",
+            "--spans",
+            "3",
+            "--duration",
+            "2",
+            "--allow-contact",
+            "--fault",
+            "delay@1-1.2:1500us",
+        ],
+    );
+    let c = start(controller_udp(addr));
+    let (status, err) = finish(p, LIMIT);
+    assert!(status.success(), "{err}");
+    let _ = finish(c, LIMIT);
+    let r = read_json(&dir.join("delay/report.json"));
+    let f = fault_record(&r, "delay@1-1.2:1500us");
+    assert_eq!(f["kind"], "late_replies", "{f}");
+    assert_eq!(f["side"], "plant", "{f}");
+    let l = &r["loop"];
+    assert!(l["late_replies"].as_u64().unwrap() >= 150, "{l}");
+    assert_eq!(l["backup_periods"], 0, "{l}");
+}
