@@ -85,14 +85,17 @@ pub fn rival_processes() -> Vec<(u32, String)> {
     found
 }
 
-/// What to say before a real-time run pinning `cores`: a line per core busier than
-/// [`BUSY_FRACTION`] over [`SAMPLE`], and one naming the other runs and benchmarks seen.
-pub fn warnings(cores: &[usize]) -> Vec<String> {
+/// A line per core of `cores` busier than [`BUSY_FRACTION`] over [`SAMPLE`]; no cores (an
+/// unpinned run, `--no-pin`): no sample, and no wait.
+fn busy(cores: &[usize]) -> Vec<String> {
+    if cores.is_empty() {
+        return Vec::new();
+    }
     let read = || std::fs::read_to_string("/proc/stat").unwrap_or_default();
     let before = read();
     std::thread::sleep(SAMPLE);
     let after = read();
-    let mut lines: Vec<String> = fractions(&before, &after, cores)
+    fractions(&before, &after, cores)
         .into_iter()
         .filter_map(|(c, f)| {
             let f = f.filter(|f| *f > BUSY_FRACTION)?;
@@ -103,7 +106,13 @@ pub fn warnings(cores: &[usize]) -> Vec<String> {
                 SAMPLE.as_millis()
             ))
         })
-        .collect();
+        .collect()
+}
+
+/// What to say before a real-time run pinning `cores`: a line per busy core ([`busy`]), and
+/// one naming the other runs and benchmarks seen.
+pub fn warnings(cores: &[usize]) -> Vec<String> {
+    let mut lines = busy(cores);
     let rivals = rival_processes();
     if !rivals.is_empty() {
         let names: Vec<String> = rivals
@@ -136,6 +145,13 @@ mod tests {
         assert_eq!(f[0], (0, Some(0.0)));
         assert_eq!(f[1], (1, Some(1.0)));
         assert_eq!(f[2], (7, None), "a core /proc/stat does not list");
+    }
+
+    #[test]
+    fn an_unpinned_run_samples_no_core_and_does_not_wait() {
+        let t = std::time::Instant::now();
+        assert!(busy(&[]).is_empty());
+        assert!(t.elapsed() < SAMPLE / 2, "{:?}", t.elapsed());
     }
 
     #[test]
