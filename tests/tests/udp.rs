@@ -362,14 +362,51 @@ fn attach(
     panic!("the roaming controller was never admitted");
 }
 
+/// What a test controller's socket brought (a value of the moment, never stored).
+#[allow(clippy::large_enum_variant)]
+enum Next {
+    Sample(maglev_shared::messages::StateSample),
+    Shutdown,
+    Nothing,
+}
+
+fn next_sample(s: &UdpSocket, buf: &mut [u8; MAX_DATAGRAM + 1]) -> Next {
+    let Ok(n) = s.recv(buf) else {
+        return Next::Nothing;
+    };
+    if !matches!(
+        udp::header(&buf[..n]),
+        Ok((maglev_shared::udp::Kind::State, _))
+    ) {
+        return Next::Nothing;
+    }
+    let sample: maglev_shared::messages::StateSample = udp::decode(&buf[..n]).unwrap();
+    if sample.seq == maglev_shared::contract::SHUTDOWN_SEQ {
+        Next::Shutdown
+    } else {
+        Next::Sample(sample)
+    }
+}
+
+/// Answers `sample` with the law's command; the datagram's length in `out`.
+fn answer(
+    s: &UdpSocket,
+    law: &mut maglev_controller::ControlLaw,
+    sample: &maglev_shared::messages::StateSample,
+    cmd: &mut Command,
+    out: &mut [u8; MAX_DATAGRAM],
+) -> usize {
+    law.update(sample, cmd);
+    let n = udp::encode(cmd, 0, out);
+    let _ = s.send(&out[..n]);
+    n
+}
+
 /// A controller over UDP from the codec and the law alone, whose address changes after
 /// `switch_after` answers (a NAT rebinding, a board whose stack restarted): from then on it
 /// sends from another port — the command it would have sent next first — and greets until
 /// the plant admits it there. Returns the greetings the plant refused.
 fn roaming_controller(plant: SocketAddr, switch_after: u64) -> u64 {
-    use maglev_shared::contract::SHUTDOWN_SEQ;
-    use maglev_shared::messages::StateSample;
-    use maglev_shared::udp::Kind;
     let open = || {
         let s = UdpSocket::bind("127.0.0.1:0").unwrap();
         s.connect(plant).unwrap();
@@ -385,17 +422,12 @@ fn roaming_controller(plant: SocketAddr, switch_after: u64) -> u64 {
     let (mut answered, mut switched) = (0u64, false);
     let until = Instant::now() + Duration::from_secs(30);
     while Instant::now() < until {
-        let Ok(n) = sock.recv(&mut buf) else { continue };
-        if !matches!(udp::header(&buf[..n]), Ok((Kind::State, _))) {
-            continue;
-        }
-        let s: StateSample = udp::decode(&buf[..n]).unwrap();
-        if s.seq == SHUTDOWN_SEQ {
-            break;
-        }
-        law.update(&s, &mut cmd);
-        let n = udp::encode(&cmd, 0, &mut out);
-        let _ = sock.send(&out[..n]);
+        let s = match next_sample(&sock, &mut buf) {
+            Next::Sample(s) => s,
+            Next::Nothing => continue,
+            Next::Shutdown => break,
+        };
+        answer(&sock, &mut law, &s, &mut cmd, &mut out);
         answered += 1;
         if answered == switch_after && !switched {
             switched = true;
@@ -539,9 +571,6 @@ fn send_spoofed(from_port: u16, to: SocketAddr, payload: &[u8]) {
 
 #[test]
 fn commands_replayed_from_the_controllers_own_address_are_counted_and_never_obeyed() {
-    use maglev_shared::contract::SHUTDOWN_SEQ;
-    use maglev_shared::messages::StateSample;
-    use maglev_shared::udp::Kind;
     let _serial = serial();
     let dir = scratch("udp-replay");
     let addr = free_port();
@@ -566,17 +595,12 @@ fn commands_replayed_from_the_controllers_own_address_are_counted_and_never_obey
         let mut replays = 0u64;
         let until = Instant::now() + Duration::from_secs(60);
         while Instant::now() < until {
-            let Ok(n) = sock.recv(&mut buf) else { continue };
-            if !matches!(udp::header(&buf[..n]), Ok((Kind::State, _))) {
-                continue;
-            }
-            let s: StateSample = udp::decode(&buf[..n]).unwrap();
-            if s.seq == SHUTDOWN_SEQ {
-                break;
-            }
-            law.update(&s, &mut cmd);
-            let n = udp::encode(&cmd, 0, &mut out);
-            sock.send(&out[..n]).unwrap();
+            let s = match next_sample(&sock, &mut buf) {
+                Next::Sample(s) => s,
+                Next::Nothing => continue,
+                Next::Shutdown => break,
+            };
+            let n = answer(&sock, &mut law, &s, &mut cmd, &mut out);
             sent.push(out[..n].to_vec());
             // Not after the last answer: the plant reads no more once it has it.
             if sent.len().is_multiple_of(50) && sent.len() < 1000 {
